@@ -45,6 +45,10 @@ pub struct Limits {
     /// Messages buffered per session for slow viewers before the oldest are dropped.
     #[arg(long, env = "HYDROTUNE_STREAM_BUFFER", default_value_t = 64)]
     pub stream_buffer: usize,
+    /// Tuning jobs kept in memory (finished ones beyond this are forgotten,
+    /// oldest first; session jobs' results stay in the session log).
+    #[arg(long, env = "HYDROTUNE_MAX_JOBS", default_value_t = 64)]
+    pub max_jobs: usize,
 }
 
 impl Limits {

@@ -152,15 +152,10 @@ pub fn analysis(sc: &Scenario) -> Result<AnalysisReport, String> {
     linear::analyze(&req).map_err(|e| e.to_string())
 }
 
-/// δ_isw of the PI benchmark (SPEC §5: 1 mm).
-const PI_WINDOW_M: f64 = 0.001;
-
 /// SPEC §8 verify: the session's controller and the automatically designed
 /// PI benchmark (GM 8–9 dB, PM 75–85°, (2.100)) on the same program.
 pub fn verify(sc: &Scenario) -> Result<Value, String> {
-    let report = analysis(sc)?;
-    let mut pi = report.benchmark_pi.clone();
-    pi.integral_window_m = PI_WINDOW_M;
+    let pi = linear::benchmark_pi(&sc.plant).map_err(|e| e.to_string())?;
     let pi_config = pi.pi_config();
     let mut pi_sc = sc.clone();
     pi_sc.controller = pi_config.clone();

@@ -5,6 +5,7 @@ pub mod cli;
 pub mod config;
 pub mod engine;
 pub mod http;
+pub mod jobs;
 pub mod live;
 pub mod sessions;
 pub mod state;

@@ -402,6 +402,7 @@ pub async fn ensure_live(state: &AppState, id: &str) -> Result<LiveHandle, ApiEr
 /// Delete a session and stop its live simulation.
 pub async fn delete(state: &AppState, id: &str) -> Result<(), ApiError> {
     state.live.stop(id, "session deleted");
+    state.jobs.cancel_session(id);
     if state.store.delete_session(id.to_string()).await? {
         Ok(())
     } else {

@@ -6,6 +6,7 @@ use sim_core::ValveResolver;
 use tokio::sync::{Semaphore, watch};
 
 use crate::config::ServerConfig;
+use crate::jobs::JobRegistry;
 use crate::live::LiveRegistry;
 use crate::store::Store;
 
@@ -18,6 +19,8 @@ pub struct AppState {
     /// Bounds concurrent CPU-bound batch runs (simulate, evaluate, verify).
     pub batch: Arc<Semaphore>,
     pub resolver: Arc<dyn ValveResolver + Send + Sync>,
+    /// Background tuning jobs (sweeps, commissioning, robustness checks).
+    pub jobs: Arc<JobRegistry>,
     /// Derived step numbers by scenario document (the linear analysis and
     /// PI design take seconds; the document fully determines them).
     pub derived_cache: Arc<std::sync::Mutex<std::collections::HashMap<String, serde_json::Value>>>,
@@ -36,6 +39,7 @@ impl AppState {
             live: Arc::new(live),
             batch: Arc::new(batch),
             resolver: crate::engine::resolver(),
+            jobs: Arc::new(JobRegistry::new(limits.max_jobs)),
             store,
             shutdown,
             derived_cache: Default::default(),

@@ -51,6 +51,7 @@ fn sheet_for(table: &[(f64, f64)], tuning: sheet::MstaTuning) -> Sheet {
             duration_s: 0.0,
         },
         benchmark: None,
+        robustness: None,
         plot: sheet::PlotTrace::default(),
         log: vec![],
         provenance: sheet::Provenance {

@@ -3,8 +3,9 @@
 //! swept and recommended (sim-core `tuning`), the final M-STA verified next
 //! to the PI benchmark and checked against perturbed plants — then the
 //! parameter sheet printed exactly as `GET …/sheet?format=json` renders it.
-//! The recommendations, their reasons and the robustness summary are in the
-//! sheet's commissioning log; `--report FILE` writes the full evidence.
+//! The recommendations and their reasons are in the sheet's commissioning
+//! log, the robustness check in its `robustness` block; `--report FILE`
+//! writes the full evidence.
 
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -202,6 +203,10 @@ fn build_sheet(
     let ctx = Context {
         axis_name,
         benchmark,
+        robustness: report
+            .robustness
+            .as_ref()
+            .map(sheet::Robustness::from_report),
         log: log(report, bench_source),
         ..Context::default()
     };
@@ -262,8 +267,8 @@ fn log(r: &CommissioningReport, bench_source: Option<&str>) -> Vec<LogEntry> {
         v.push(entry("verify", format!("PI benchmark from {b}")));
     }
     if let Some(rob) = &r.robustness {
-        for c in &rob.controllers {
-            v.push(entry("robustness", robustness_line(c)));
+        for c in &sheet::Robustness::from_report(rob).controllers {
+            v.push(entry("robustness", c.line()));
         }
     }
     v
@@ -274,33 +279,4 @@ fn sig(x: f64) -> String {
         .trim_end_matches('0')
         .trim_end_matches('.')
         .to_string()
-}
-
-fn robustness_line(c: &sim_core::tuning::ControllerRobustness) -> String {
-    let mm = |m: f64| format!("{:.3} mm", m * 1e3);
-    let n = c.corners.len() + c.monte_carlo.len();
-    let mut s = format!("{}: {n} perturbed plants", c.label);
-    if let Some(w) = &c.worst_max_error {
-        s.push_str(&format!("; worst max error {} ({})", mm(w.value_m), w.case));
-    }
-    if let Some(w) = &c.worst_rms_error {
-        s.push_str(&format!("; worst RMS error {} ({})", mm(w.value_m), w.case));
-    }
-    if let Some(d) = &c.max_error_m {
-        s.push_str(&format!(
-            "; Monte Carlo max error median {} / p90 {}",
-            mm(d.p50),
-            mm(d.p90)
-        ));
-    }
-    if c.unstable_cases.is_empty() {
-        s.push_str("; no instability or limit cycle");
-    } else {
-        s.push_str(&format!(
-            "; unstable or limit-cycling in {}: {}",
-            c.unstable_cases.len(),
-            c.unstable_cases.join(", ")
-        ));
-    }
-    s
 }

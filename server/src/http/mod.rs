@@ -98,6 +98,7 @@ fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(bode::bode))
         .routes(routes!(tuning::create))
         .routes(routes!(tuning::get, tuning::cancel))
+        .routes(routes!(tuning::create_for_session))
 }
 
 /// The browser wizard: `/`, `/wizard/…` pages and `/assets/*` (web crate).

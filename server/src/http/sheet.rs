@@ -2,7 +2,9 @@
 //! the parameter sheet of a session's current M-STA, rendered by
 //! `web::sheet` (docs/sheet.md). The program is run once with the current
 //! parameters so the sheet's metrics and plots belong to exactly the
-//! parameters it exports; the PI benchmark comes from the latest `verify`.
+//! parameters it exports; the PI benchmark comes from the latest `verify`,
+//! the robustness block from the latest `robustness` check of exactly the
+//! exported controller (an older check of other parameters is left out).
 
 use axum::extract::{Path, Query, State};
 use axum::http::header;
@@ -10,6 +12,7 @@ use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use serde_json::Value;
 use sim_core::control::ControllerConfig;
+use sim_core::tuning::RobustnessReport;
 use sim_core::{RunOptions, Scenario};
 use utoipa::IntoParams;
 use web::sheet::{self, Benchmark, Context, Format, LogEntry, Sheet};
@@ -51,7 +54,7 @@ pub async fn sheet(
         .store
         .read_log(rec.id.clone(), 0, 10_000, None)
         .await?;
-    let ctx = context(&rec, &log);
+    let ctx = context(&rec, &log, &scenario.controller);
     let text = batch(&state, move || render(&scenario, ctx, format)).await?;
     Ok(respond(&rec.name, format, text))
 }
@@ -112,8 +115,9 @@ fn respond(name: &str, format: Format, text: String) -> Response {
         .into_response()
 }
 
-/// Session name, id, the latest PI benchmark and the commissioning log.
-fn context(rec: &SessionRecord, log: &[StoredEntry]) -> Context {
+/// Session name, id, the latest PI benchmark, the robustness check of the
+/// current controller and the commissioning log.
+fn context(rec: &SessionRecord, log: &[StoredEntry], current: &ControllerConfig) -> Context {
     Context {
         axis_name: Some(rec.name.clone()),
         session_id: Some(rec.id.clone()),
@@ -124,6 +128,7 @@ fn context(rec: &SessionRecord, log: &[StoredEntry]) -> Context {
             .rev()
             .find(|e| e.kind == "verify")
             .and_then(|e| benchmark(&e.data)),
+        robustness: robustness_of(log, current),
         log: log
             .iter()
             .filter(|e| e.kind != "cycle_metrics")
@@ -146,6 +151,18 @@ fn catalog_valve(doc: &Value) -> Option<sheet::Component> {
         detail.get("entry")?,
         &sources,
     ))
+}
+
+/// The latest `robustness` entry run with exactly `current` (the job logs
+/// the normalised controller it checked).
+fn robustness_of(log: &[StoredEntry], current: &ControllerConfig) -> Option<sheet::Robustness> {
+    let current = serde_json::to_value(current).ok()?;
+    let entry = log
+        .iter()
+        .rev()
+        .find(|e| e.kind == "robustness" && e.data.get("controller") == Some(&current))?;
+    let report: RobustnessReport = serde_json::from_value(entry.data.clone()).ok()?;
+    Some(sheet::Robustness::from_report(&report))
 }
 
 /// The PI side of a `verify` entry (`pi_benchmark`: {config, design, metrics}).
@@ -180,6 +197,15 @@ fn log_line(e: &StoredEntry) -> LogEntry {
             d.get("to").and_then(Value::as_str).unwrap_or("?")
         ),
         "evaluation" | "verify" => metrics_text(d),
+        "robustness" => serde_json::from_value::<RobustnessReport>(d.clone()).map_or_else(
+            |_| "robustness check".into(),
+            |r| {
+                let r = sheet::Robustness::from_report(&r);
+                let lines: Vec<String> = r.controllers.iter().map(|c| c.line()).collect();
+                lines.join(" · ")
+            },
+        ),
+        "tuning_sweep" => sweep_text(d),
         "scenario" => "axis changed".into(),
         _ => d.to_string(),
     };
@@ -188,6 +214,24 @@ fn log_line(e: &StoredEntry) -> LogEntry {
         step: e.kind.clone(),
         text,
     }
+}
+
+/// "step 2 sweep (12 runs): gamma_bar = 6.35 recommended: <reason>".
+fn sweep_text(d: &Value) -> String {
+    let rec = d.get("recommendation");
+    let s = |k: &str| rec.and_then(|r| r.get(k));
+    let points = d
+        .pointer("/sweep/points")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    format!(
+        "sweep of {} ({points} runs): {} recommended: {}",
+        s("parameter").and_then(Value::as_str).unwrap_or("?"),
+        s("value")
+            .and_then(Value::as_f64)
+            .map_or("–".into(), |v| format!("{v:.4}")),
+        s("reason").and_then(Value::as_str).unwrap_or("")
+    )
 }
 
 fn metrics_text(d: &Value) -> String {

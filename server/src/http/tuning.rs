@@ -8,10 +8,13 @@
 //! starts; runs in flight finish) or forgets a finished one. Each job holds
 //! one batch slot (`--max-batch`) while it runs; its grid points run in
 //! parallel on all cores (rayon).
+//!
+//! `POST /api/v1/sessions/{id}/tuning/jobs` runs a sweep or the robustness
+//! check on a session's axis and current parameters (the wizard's steps 2–4
+//! and verify); the finished result is appended to the session's log
+//! (`tuning_sweep`, `robustness`) before the job reports `done`.
 
-use std::collections::HashMap;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::Arc;
 
 use axum::Json;
 use axum::extract::{Path, State};
@@ -21,20 +24,23 @@ use serde_json::{Value, json};
 use sim_core::Scenario;
 use sim_core::control::ControllerConfig;
 use sim_core::tuning::{
-    CommissionOptions, Criteria, GridSpec, MstaParams, Progress, ProgressSnapshot,
-    RobustnessOptions, ScenarioEval, Step, SweepError, Targets, benchmark_for, commission_scenario,
-    delta_grid, gamma_bar_grid, recommend, robustness_check, sweep, window_grid,
+    CommissionOptions, Criteria, GridSpec, MstaParams, Progress, RobustnessOptions, ScenarioEval,
+    Step, SweepError, Targets, benchmark_for, commission_scenario, delta_grid, gamma_bar_grid,
+    recommend, robustness_check, sweep, window_grid,
 };
-use utoipa::ToSchema;
 
 use super::error::{ApiError, ErrorBody};
 use super::extract::ApiJson;
 use super::simulate::validated_for_batch;
+use crate::jobs::{Job, JobStatus};
+use crate::sessions;
 use crate::state::AppState;
+use crate::store::NewLogEntry;
 
-/// What to run.
+/// What to run: `{"job": "<variant>", …fields}` on the wire (see
+/// [`parse_request`] for why it is parsed externally tagged).
 #[derive(Debug, Deserialize)]
-#[serde(tag = "job", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum JobRequest {
     /// Sweep one step's parameter; `values` default to the step's grid
     /// (step 3: scaled from the steady-state error measured at `base`).
@@ -73,99 +79,13 @@ fn yes() -> bool {
     true
 }
 
-/// A job's state for `GET`.
-#[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct JobStatus {
-    pub id: String,
-    /// `sweep`, `commission` or `robustness`.
-    pub job: String,
-    /// `running`, `done`, `cancelled` or `failed`.
-    pub state: String,
-    #[schema(value_type = Object)]
-    pub progress: Value,
-    /// The result (when `done`): a sweep with its recommendation, a
-    /// commissioning report or a robustness report.
-    #[schema(value_type = Option<Object>)]
-    pub result: Option<Value>,
-    /// Why it failed (when `failed`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
-}
-
-struct Job {
-    kind: &'static str,
-    progress: Progress,
-    outcome: Mutex<Option<Result<Value, String>>>,
-}
-
-/// Jobs kept (finished ones beyond this are forgotten, oldest first).
-const MAX_JOBS: usize = 64;
-
-/// (insertion counter, id → (insertion number, job)).
-type Table = (u64, HashMap<String, (u64, Arc<Job>)>);
-type Registry = Mutex<Table>;
-
-/// Process-wide job table. A std mutex is right: it is held only for map
-/// look-ups and inserts, never across an `.await`.
-fn jobs() -> &'static Registry {
-    static JOBS: OnceLock<Registry> = OnceLock::new();
-    JOBS.get_or_init(|| Mutex::new((0, HashMap::new())))
-}
-
-fn lock() -> std::sync::MutexGuard<'static, Table> {
-    jobs().lock().unwrap_or_else(|p| p.into_inner())
-}
-
-static NEXT: AtomicU64 = AtomicU64::new(1);
-
-fn register(job: Arc<Job>) -> String {
-    let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.subsec_nanos());
-    let id = format!("tj{n}x{nanos:08x}");
-    let mut g = lock();
-    g.0 += 1;
-    let seq = g.0;
-    if g.1.len() >= MAX_JOBS {
-        let done = |j: &Job| j.outcome.lock().map(|o| o.is_some()).unwrap_or(true);
-        if let Some(old) =
-            g.1.iter()
-                .filter(|(_, (_, j))| done(j))
-                .min_by_key(|(_, (s, _))| *s)
-                .map(|(k, _)| k.clone())
-        {
-            g.1.remove(&old);
+impl JobRequest {
+    fn kind(&self) -> &'static str {
+        match self {
+            Self::Sweep { .. } => "sweep",
+            Self::Commission { .. } => "commission",
+            Self::Robustness { .. } => "robustness",
         }
-    }
-    g.1.insert(id.clone(), (seq, job));
-    id
-}
-
-fn find(id: &str) -> Result<Arc<Job>, ApiError> {
-    lock()
-        .1
-        .get(id)
-        .map(|(_, j)| j.clone())
-        .ok_or_else(|| ApiError::not_found("tuning job"))
-}
-
-fn status(id: &str, job: &Job) -> JobStatus {
-    let snap: ProgressSnapshot = job.progress.snapshot();
-    let outcome = job.outcome.lock().map(|o| o.clone()).unwrap_or(None);
-    let (state, result, error) = match outcome {
-        None => ("running", None, None),
-        Some(Ok(v)) => ("done", Some(v), None),
-        Some(Err(_)) if snap.cancelled => ("cancelled", None, None),
-        Some(Err(e)) => ("failed", None, Some(e)),
-    };
-    JobStatus {
-        id: id.into(),
-        job: job.kind.into(),
-        state: state.into(),
-        progress: json!(snap),
-        result,
-        error,
     }
 }
 
@@ -178,35 +98,201 @@ pub async fn create(
     State(state): State<AppState>,
     ApiJson(body): ApiJson<Value>,
 ) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
-    let req: JobRequest = serde_path_to_error::deserialize(body).map_err(|e| {
-        ApiError::unprocessable("invalid_request", e.inner().to_string())
-            .field(e.path().to_string())
-    })?;
-    let (kind, doc) = match &req {
-        JobRequest::Sweep { scenario, .. } => ("sweep", scenario),
-        JobRequest::Commission { scenario, .. } => ("commission", scenario),
-        JobRequest::Robustness { scenario, .. } => ("robustness", scenario),
+    let req: JobRequest = parse_request(body)?;
+    let doc = match &req {
+        JobRequest::Sweep { scenario, .. }
+        | JobRequest::Commission { scenario, .. }
+        | JobRequest::Robustness { scenario, .. } => scenario,
     };
     let scenario = validated_for_batch(&state, doc, "scenario")?;
+    start(&state, req, scenario, None)
+}
+
+/// What to run on a session's axis with its current parameters.
+#[derive(Debug, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+enum SessionJobRequest {
+    /// Sweep one step's parameter around the session's current M-STA. Step
+    /// 2 holds δ = 100 and δ_isw = 0 as the guide does (seed 9.2).
+    Sweep {
+        step: Step,
+        #[serde(default)]
+        values: Option<Vec<f64>>,
+        #[serde(default)]
+        targets: Targets,
+        #[serde(default)]
+        criteria: Criteria,
+    },
+    /// The session's controller and the verify step's PI benchmark on
+    /// perturbed plants.
+    Robustness {
+        #[serde(default)]
+        options: RobustnessOptions,
+        #[serde(default = "yes")]
+        benchmark: bool,
+    },
+}
+
+/// Start a sweep or a robustness check on a session (result logged there).
+#[utoipa::path(post, path = "/sessions/{id}/tuning/jobs", tag = "tuning",
+    request_body(content = Object, description = "{\"job\": \"sweep\", \"step\": \"gamma_bar\"|\"integral_window\"|\"delta\", \"targets\"?, \"criteria\"?, \"values\"?} or {\"job\": \"robustness\", \"options\"?} (docs/tuning.md)"),
+    responses((status = 202, body = JobStatus), (status = 404, body = ErrorBody),
+              (status = 409, body = ErrorBody, description = "a sweep needs an msta controller"),
+              (status = 422, body = ErrorBody), (status = 429, body = ErrorBody)))]
+pub async fn create_for_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(body): ApiJson<Value>,
+) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
+    let req: SessionJobRequest = parse_request(body)?;
+    let rec = sessions::get(&state, &id).await?;
+    let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
+    let current = serde_json::to_value(&scenario.controller).unwrap_or(Value::Null);
+    let req = match req {
+        SessionJobRequest::Sweep {
+            step,
+            values,
+            targets,
+            criteria,
+        } => {
+            let base = session_base(&scenario.controller, step)?;
+            JobRequest::Sweep {
+                scenario: Value::Null,
+                step,
+                values,
+                base: Some(base),
+                targets,
+                criteria,
+            }
+        }
+        SessionJobRequest::Robustness { options, benchmark } => JobRequest::Robustness {
+            scenario: Value::Null,
+            options,
+            benchmark,
+        },
+    };
+    let log = SessionLog {
+        session_id: rec.id,
+        param_set: rec.param_set,
+        controller: current,
+    };
+    start(&state, req, scenario, Some(log))
+}
+
+/// The held-fixed parameters of a session sweep: the current M-STA, with
+/// step 2's δ = 100 and δ_isw = 0.
+fn session_base(c: &ControllerConfig, step: Step) -> Result<MstaParams, ApiError> {
+    let base = MstaParams::from_config(c).ok_or_else(|| {
+        ApiError::conflict(
+            "step_incomplete",
+            "a sweep varies the M-STA's parameters; set controller.kind to \"msta\" first (step 2)",
+        )
+        .field("controller.kind")
+    })?;
+    Ok(match step {
+        Step::GammaBar => {
+            MstaParams::step2_start(base.gamma_bar, base.error_unit_m, base.compensator)
+        }
+        _ => base,
+    })
+}
+
+/// Where a session job logs its result: the session, the parameter set and
+/// controller it was started with.
+struct SessionLog {
+    session_id: String,
+    param_set: i64,
+    controller: Value,
+}
+
+impl SessionLog {
+    /// The log entry for a finished job's result.
+    fn entry(&self, kind: &str, result: &Value) -> NewLogEntry {
+        let mut data = result.clone();
+        if let Some(o) = data.as_object_mut() {
+            o.insert("controller".into(), self.controller.clone());
+        }
+        match kind {
+            "sweep" => NewLogEntry::new("tuning_sweep", data),
+            _ => NewLogEntry::new("robustness", data),
+        }
+    }
+}
+
+/// Parse `{"job": "sweep", "step": …}`. serde buffers an internally tagged
+/// enum before it picks the variant, which loses the path of a bad field;
+/// so the body is rewritten to the externally tagged `{"sweep": {"step": …}}`
+/// and the variant name is stripped from the reported path again.
+fn parse_request<T: serde::de::DeserializeOwned>(body: Value) -> Result<T, ApiError> {
+    let bad = |m: &str, field: &str| ApiError::unprocessable("invalid_request", m).field(field);
+    let Value::Object(mut fields) = body else {
+        return Err(bad("the request must be a JSON object", ""));
+    };
+    let job = match fields.remove("job") {
+        Some(Value::String(j)) => j,
+        Some(_) => return Err(bad("must be a string naming the job", "job")),
+        None => return Err(bad("missing field `job`", "job")),
+    };
+    let wrapped = json!({ job.clone(): Value::Object(fields) });
+    serde_path_to_error::deserialize(wrapped).map_err(|e| {
+        let path = e.path().to_string();
+        let field = match path.strip_prefix(&job) {
+            _ if path == "." => "job".to_string(),
+            Some(rest) => rest.trim_start_matches('.').to_string(),
+            None => path,
+        };
+        let message = e.inner().to_string().replace("variant", "job");
+        ApiError::unprocessable("invalid_request", message).field(if field.is_empty() {
+            "job".to_string()
+        } else {
+            field
+        })
+    })
+}
+
+/// Check the options, take a batch slot, register the job and run it in the
+/// background; a session job's result is logged before the job is `done`.
+fn start(
+    state: &AppState,
+    req: JobRequest,
+    scenario: Scenario,
+    log: Option<SessionLog>,
+) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
     precheck(&req)?;
+    let kind = req.kind();
     let permit = state.batch.clone().try_acquire_owned().map_err(|_| {
         ApiError::too_busy("all batch-run slots are busy (--max-batch); retry shortly")
     })?;
-    let job = Arc::new(Job {
-        kind,
-        progress: Progress::new(),
-        outcome: Mutex::new(None),
-    });
-    let id = register(job.clone());
-    let worker = job.clone();
-    tokio::task::spawn_blocking(move || {
-        let _permit = permit;
-        let out = execute(req, &scenario, &worker.progress);
-        if let Ok(mut o) = worker.outcome.lock() {
-            *o = Some(out);
+    let job = Job::new(kind, log.as_ref().map(|l| l.session_id.clone()));
+    let id = state.jobs.register(job.clone()).ok_or_else(|| {
+        ApiError::too_busy(
+            "the tuning-job table is full of running jobs (--max-jobs); retry shortly",
+        )
+    })?;
+    let status = job.status(&id);
+    let store = state.store.clone();
+    tokio::spawn(async move {
+        let worker = job.clone();
+        let ran = tokio::task::spawn_blocking(move || {
+            let _permit = permit;
+            execute(req, &scenario, &worker.progress)
+        })
+        .await;
+        let mut out = ran.unwrap_or_else(|_| Err("the tuning job panicked".into()));
+        if let (Ok(result), Some(log)) = (&out, &log) {
+            let entry = log.entry(kind, result);
+            match store
+                .append_log(log.session_id.clone(), log.param_set, vec![entry])
+                .await
+            {
+                Ok(true) => {}
+                Ok(false) => out = Err("the session was deleted while the job ran".into()),
+                Err(e) => out = Err(format!("the result could not be logged: {e}")),
+            }
         }
+        job.finish(out);
     });
-    Ok((StatusCode::ACCEPTED, Json(status(&id, &job))))
+    Ok((StatusCode::ACCEPTED, Json(status)))
 }
 
 /// Option errors are reported before the job starts (422 naming the field).
@@ -216,9 +302,11 @@ fn precheck(req: &JobRequest) -> Result<(), ApiError> {
             criteria,
             values,
             step,
+            base,
             ..
         } => criteria
             .validate("criteria")
+            .and_then(|()| check_base(base.as_ref()))
             .and_then(|()| check_values(*step, values.as_deref())),
         JobRequest::Commission { options, .. } => options.validate(),
         JobRequest::Robustness { options, .. } => options.validate("options"),
@@ -226,10 +314,32 @@ fn precheck(req: &JobRequest) -> Result<(), ApiError> {
     r.map_err(|e| ApiError::scenario(e, ""))
 }
 
+/// Most grid points one sweep may ask for (each is a run of the program).
+pub const MAX_SWEEP_VALUES: usize = 64;
+
+fn check_base(base: Option<&MstaParams>) -> Result<(), sim_core::ScenarioError> {
+    match base {
+        Some(b) => b.to_config().validate("base"),
+        None => Ok(()),
+    }
+}
+
 /// Each value must be admissible for its parameter (named `values[i]`).
 fn check_values(step: Step, values: Option<&[f64]>) -> Result<(), sim_core::ScenarioError> {
+    let Some(values) = values else {
+        return Ok(());
+    };
+    if values.is_empty() || values.len() > MAX_SWEEP_VALUES {
+        return Err(sim_core::ScenarioError::new(
+            "values",
+            format!(
+                "must hold 1 … {MAX_SWEEP_VALUES} values (got {})",
+                values.len()
+            ),
+        ));
+    }
     let base = MstaParams::step2_start(1.0, 1e-3, Default::default());
-    for (i, v) in values.unwrap_or_default().iter().enumerate() {
+    for (i, v) in values.iter().enumerate() {
         base.with(step, *v)
             .to_config()
             .validate("controller")
@@ -241,23 +351,35 @@ fn check_values(step: Step, values: Option<&[f64]>) -> Result<(), sim_core::Scen
 /// Progress and, when finished, the result of a job.
 #[utoipa::path(get, path = "/tuning/jobs/{id}", tag = "tuning",
     responses((status = 200, body = JobStatus), (status = 404, body = ErrorBody)))]
-pub async fn get(Path(id): Path<String>) -> Result<Json<JobStatus>, ApiError> {
-    let job = find(&id)?;
-    Ok(Json(status(&id, &job)))
+pub async fn get(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobStatus>, ApiError> {
+    let job = find(&state, &id)?;
+    Ok(Json(job.status(&id)))
 }
 
 /// Cancel a running job, or forget a finished one.
 #[utoipa::path(delete, path = "/tuning/jobs/{id}", tag = "tuning",
     responses((status = 200, body = JobStatus), (status = 404, body = ErrorBody)))]
-pub async fn cancel(Path(id): Path<String>) -> Result<Json<JobStatus>, ApiError> {
-    let job = find(&id)?;
-    let finished = job.outcome.lock().map(|o| o.is_some()).unwrap_or(true);
-    if finished {
-        lock().1.remove(&id);
+pub async fn cancel(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobStatus>, ApiError> {
+    let job = find(&state, &id)?;
+    if job.is_finished() {
+        state.jobs.remove(&id);
     } else {
         job.progress.cancel();
     }
-    Ok(Json(status(&id, &job)))
+    Ok(Json(job.status(&id)))
+}
+
+fn find(state: &AppState, id: &str) -> Result<Arc<Job>, ApiError> {
+    state
+        .jobs
+        .find(id)
+        .ok_or_else(|| ApiError::not_found("tuning job"))
 }
 
 fn to_value<T: Serialize>(v: &T) -> Result<Value, String> {
@@ -293,7 +415,10 @@ fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<
             options, benchmark, ..
         } => {
             let ev = ScenarioEval::new(scenario);
-            let mut list = vec![("scenario".to_string(), scenario.controller.clone())];
+            let mut list = vec![(
+                scenario.controller.kind().to_string(),
+                scenario.controller.clone(),
+            )];
             if benchmark
                 && let Some(b) = benchmark_for(scenario)
                 && b.controller != scenario.controller
@@ -364,7 +489,7 @@ mod tests {
 
     #[test]
     fn a_sweep_job_returns_points_and_a_recommendation() {
-        let req: JobRequest = serde_json::from_value(json!({
+        let req: JobRequest = parse_request(json!({
             "job": "sweep", "scenario": {}, "step": "gamma_bar", "values": [1.0, 2.0, 4.0]
         }))
         .expect("request parses");
@@ -381,31 +506,89 @@ mod tests {
     }
 
     #[test]
-    fn a_cancelled_job_reports_cancelled() {
-        let job = Arc::new(Job {
-            kind: "sweep",
-            progress: Progress::new(),
-            outcome: Mutex::new(None),
-        });
-        let id = register(job.clone());
-        assert_eq!(status(&id, &job).state, "running");
+    fn a_cancelled_sweep_stops_with_an_error() {
+        let job = Job::new("sweep", None);
         job.progress.cancel();
-        let req: JobRequest = serde_json::from_value(json!({
+        let req: JobRequest = parse_request(json!({
             "job": "sweep", "scenario": {}, "step": "delta", "values": [100.0, 8.0]
         }))
         .unwrap();
         let out = execute(req, &scenario(), &job.progress);
         assert!(out.is_err());
-        *job.outcome.lock().unwrap() = Some(out);
-        assert_eq!(status(&id, &job).state, "cancelled");
-        assert!(find(&id).is_ok());
+        job.finish(out);
+        assert_eq!(job.status("j").state, "cancelled");
     }
 
     #[test]
-    fn unknown_request_fields_are_rejected() {
-        let r: Result<JobRequest, _> = serde_json::from_value(
-            json!({"job": "sweep", "scenario": {}, "step": "delta", "bogus": 1}),
+    fn sweep_values_are_bounded_and_named() {
+        let req = |values: Value| -> JobRequest {
+            parse_request(json!({
+                "job": "sweep", "scenario": {}, "step": "gamma_bar", "values": values
+            }))
+            .unwrap()
+        };
+        let err = precheck(&req(json!([]))).unwrap_err();
+        assert_eq!(err.body.field.as_deref(), Some("values"));
+        let many: Vec<f64> = (1..=MAX_SWEEP_VALUES + 1).map(|i| i as f64).collect();
+        assert!(precheck(&req(json!(many))).is_err());
+        let err = precheck(&req(json!([1.0, -2.0]))).unwrap_err();
+        assert_eq!(err.body.field.as_deref(), Some("values[1]"));
+        assert!(precheck(&req(json!([1.0, 2.0]))).is_ok());
+    }
+
+    #[test]
+    fn a_session_sweep_of_step_2_holds_delta_100_and_no_integral() {
+        let c = MstaParams {
+            gamma_bar: 3.0,
+            delta: 8.0,
+            integral_window_m: 2e-4,
+            error_unit_m: 1e-3,
+            compensator: Default::default(),
+        }
+        .to_config();
+        let b = session_base(&c, Step::GammaBar).unwrap();
+        assert_eq!(
+            (b.gamma_bar, b.delta, b.integral_window_m),
+            (3.0, 100.0, 0.0)
         );
-        assert!(r.is_err());
+        let b = session_base(&c, Step::Delta).unwrap();
+        assert_eq!((b.delta, b.integral_window_m), (8.0, 2e-4));
+        let pi = ControllerConfig::Pi {
+            kp: 4.0,
+            ki: 4.0,
+            kf_pos: 0.45,
+            kf_neg: 0.29,
+            integral_window_m: 1e-3,
+        };
+        assert!(session_base(&pi, Step::Delta).is_err());
+    }
+
+    #[test]
+    fn bad_requests_name_the_field() {
+        let field = |v: Value| {
+            parse_request::<JobRequest>(v)
+                .map(|_| ())
+                .unwrap_err()
+                .body
+                .field
+                .unwrap_or_default()
+        };
+        let sweep = |extra: Value| {
+            let mut v = json!({"job": "sweep", "scenario": {}, "step": "delta"});
+            v.as_object_mut()
+                .unwrap()
+                .extend(extra.as_object().unwrap().clone());
+            v
+        };
+        assert_eq!(field(sweep(json!({"bogus": 1}))), "bogus");
+        assert_eq!(field(sweep(json!({"step": "warp"}))), "step");
+        assert_eq!(
+            field(sweep(json!({"targets": {"max_error_m": "x"}}))),
+            "targets.max_error_m"
+        );
+        assert_eq!(field(json!({"job": "dance", "scenario": {}})), "job");
+        assert_eq!(field(json!({"scenario": {}})), "job");
+        assert_eq!(field(json!({"job": 3})), "job");
+        assert!(parse_request::<JobRequest>(sweep(json!({}))).is_ok());
     }
 }

@@ -61,7 +61,7 @@ pub struct LogEntry {
     /// Wall-clock time, ms since the Unix epoch.
     pub t_ms: i64,
     /// `created`, `controller`, `scenario`, `rename`, `wizard`, `cycle_metrics`,
-    /// `evaluation`, `verify`.
+    /// `evaluation`, `verify`, `tuning_sweep`, `robustness`.
     pub kind: String,
     /// The controller parameter set in force (for a `controller` entry: the one it created).
     pub param_set: i64,

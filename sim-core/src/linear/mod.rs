@@ -24,7 +24,7 @@ pub use margins::{Margins, margins};
 pub use model::{
     Characteristics, DEFAULT_OPENING, Direction, FlowGainBasis, LinearModel, linearize,
 };
-pub use report::{AnalysisReport, AnalysisRequest, analyze};
+pub use report::{AnalysisReport, AnalysisRequest, analyze, benchmark_pi};
 pub use scan::{CriticalPosition, critical_position};
 pub use tf::{BodePoint, Root, TransferFunction, log_space};
 

@@ -74,8 +74,8 @@ pub struct AnalysisReport {
     pub critical: CriticalPosition,
     #[serde(rename = "loop")]
     pub loop_: Option<LoopReport>,
-    /// The benchmark PI designed the seed's way (2.9): on H1(s) alone,
-    /// K_f± from the highest flow gain.
+    /// The benchmark PI designed the seed's way (2.9): on H1(s) alone
+    /// ([`benchmark_pi`]); the one the verify step and the tuning assist use.
     pub benchmark_pi: PiDesign,
     /// The same design on the twin's loop (valve dynamics, delay, ZOH).
     pub benchmark_pi_twin: PiDesign,
@@ -95,6 +95,15 @@ pub struct AnalysisRequest<'a> {
     pub bode_points: usize,
 }
 
+/// The "best industrial practice" PI benchmark (SPEC §4.2, seed 2.9): GM
+/// 8–9 dB and PM 75–85° on the seed's model H1(s) (no valve dynamics, as the
+/// seed designed it), K_f± from the small-signal velocity gains, δ_isw = 1 mm
+/// (SPEC §5). One definition for `analyze`, the verify step, the robustness
+/// check and `hydrotune tune`, so they all compare against the same PI.
+pub fn benchmark_pi(p: &PlantParams) -> Result<PiDesign, LinearError> {
+    design_pi(p, &LoopOptions::seed(), &MarginSpec::default(), PI_WINDOW_M)
+}
+
 /// Run the full analysis.
 pub fn analyze(req: &AnalysisRequest) -> Result<AnalysisReport, LinearError> {
     let p = req.plant;
@@ -106,7 +115,7 @@ pub fn analyze(req: &AnalysisRequest) -> Result<AnalysisReport, LinearError> {
     let twin = LoopOptions::twin(req.control_period_s);
     let loop_ = loop_report(p, req.controller, critical.x_m, &twin)?;
     let spec = MarginSpec::default();
-    let benchmark_pi = design_pi(p, &LoopOptions::seed(), &spec, PI_WINDOW_M)?;
+    let benchmark_pi = benchmark_pi(p)?;
     let benchmark_pi_twin = design_pi(p, &twin, &spec, PI_WINDOW_M)?;
     let bode = (req.bode_points > 0)
         .then(|| bode_report(p, req.controller, critical.x_m, &twin, req.bode_points))

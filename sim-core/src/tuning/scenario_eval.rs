@@ -11,8 +11,6 @@ use super::progress::Progress;
 use super::sweep::SweepError;
 use crate::control::{ControllerConfig, DriveModel};
 use crate::error::SimError;
-use crate::linear::design::{MarginSpec, design_pi};
-use crate::linear::loops::LoopOptions;
 use crate::metrics::Metrics;
 use crate::params::PlantParams;
 use crate::scenario::Scenario;
@@ -88,8 +86,9 @@ pub struct Benchmark {
 }
 
 /// The PI benchmark: the scenario's controller if it is a benchmark PI,
-/// otherwise the automatic linear design (SPEC §4.2) with δ_isw = 1 mm
-/// (SPEC §5). `None` if the design fails (the report then has no benchmark).
+/// otherwise the automatic linear design [`crate::linear::benchmark_pi`]
+/// (SPEC §4.2, δ_isw = 1 mm), the same PI the server's verify step runs.
+/// `None` if the design fails (the report then has no benchmark).
 pub fn benchmark_for(scenario: &Scenario) -> Option<Benchmark> {
     if let c @ ControllerConfig::Pi { .. } = &scenario.controller {
         return Some(Benchmark {
@@ -97,8 +96,7 @@ pub fn benchmark_for(scenario: &Scenario) -> Option<Benchmark> {
             source: "scenario".into(),
         });
     }
-    let opts = LoopOptions::twin(scenario.sim.control_period_s);
-    design_pi(&scenario.plant, &opts, &MarginSpec::default(), 1e-3)
+    crate::linear::benchmark_pi(&scenario.plant)
         .ok()
         .map(|d| Benchmark {
             controller: d.pi_config(),

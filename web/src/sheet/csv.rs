@@ -34,11 +34,46 @@ pub fn to_csv(s: &Sheet) -> String {
         r.text("benchmark.controller", &b.controller.to_string(), "");
         metric_rows(&mut r, "benchmark.metrics", &b.metrics);
     }
+    if let Some(rob) = &s.robustness {
+        robustness_rows(&mut r, rob);
+    }
     let mut out = String::from("name,value,unit\n");
     for [n, v, u] in r.0 {
         out.push_str(&format!("{},{},{}\n", field(&n), field(&v), field(&u)));
     }
     out
+}
+
+/// `robustness.<label>.<figure>` rows, errors in m.
+fn robustness_rows(r: &mut Rows, rob: &super::Robustness) {
+    r.num("robustness.samples", rob.samples as f64, "");
+    r.num("robustness.seed", rob.seed as f64, "");
+    for c in &rob.controllers {
+        let p = format!("robustness.{}", c.label);
+        r.num(&format!("{p}.cases"), c.cases as f64, "");
+        let figures = [
+            ("nominal_max_error", c.nominal_max_error_m),
+            ("worst_rms_error", c.worst_rms_error_m),
+            ("worst_max_error", c.worst_max_error_m),
+            ("monte_carlo_max_error_p50", c.monte_carlo_max_error_p50_m),
+            ("monte_carlo_max_error_p90", c.monte_carlo_max_error_p90_m),
+        ];
+        for (name, v) in figures {
+            if let Some(v) = v {
+                r.num(&format!("{p}.{name}"), v, "m");
+            }
+        }
+        r.text(
+            &format!("{p}.worst_max_case"),
+            c.worst_max_case.as_deref().unwrap_or(""),
+            "",
+        );
+        r.text(
+            &format!("{p}.unstable_cases"),
+            &c.unstable_cases.join("; "),
+            "",
+        );
+    }
 }
 
 fn header_rows(r: &mut Rows, s: &Sheet) {

@@ -5,7 +5,7 @@
 use askama::Template;
 
 use super::svg::{Series, line_plot};
-use super::{Metrics, Sheet};
+use super::{Metrics, Robustness, Sheet};
 
 /// One row of a name/value/unit table.
 pub struct Row {
@@ -49,6 +49,10 @@ struct SheetPage<'a> {
     tuning: Vec<Row>,
     metrics: Vec<Row>,
     has_benchmark: bool,
+    /// Column titles and rows of the robustness table (empty: none run).
+    robustness_columns: Vec<String>,
+    robustness: Vec<ComparisonRow>,
+    robustness_note: String,
     error_svg: String,
     command_svg: String,
     flow_table: String,
@@ -62,6 +66,21 @@ pub fn to_html(s: &Sheet) -> String {
         tuning: tuning_rows(s),
         metrics: with_benchmark(s),
         has_benchmark: s.benchmark.is_some(),
+        robustness_columns: s
+            .robustness
+            .iter()
+            .flat_map(|r| r.controllers.iter().map(|c| c.title().to_string()))
+            .collect(),
+        robustness: s
+            .robustness
+            .as_ref()
+            .map(robustness_rows)
+            .unwrap_or_default(),
+        robustness_note: s
+            .robustness
+            .as_ref()
+            .map(robustness_note)
+            .unwrap_or_default(),
         error_svg: plot(s, "Position error e", "mm", |e| e * 1e3, true),
         command_svg: plot(s, "Valve command u_v", "%", |u| u * 100.0, false),
         flow_table: s
@@ -163,6 +182,73 @@ fn tuning_rows(s: &Sheet) -> Vec<Row> {
         ),
         row("Cycle time", "T_s", sig(t.control_period_s * 1e3), "ms"),
     ]
+}
+
+/// One quantity compared across several controllers.
+pub struct ComparisonRow {
+    pub name: String,
+    pub values: Vec<String>,
+    pub unit: String,
+}
+
+/// The robustness table: one column per controller.
+fn robustness_rows(r: &Robustness) -> Vec<ComparisonRow> {
+    let mm = |v: Option<f64>| v.map_or("–".to_string(), |v| sig(v * 1e3));
+    let with_case = |v: Option<f64>, case: &Option<String>| match case {
+        Some(c) => format!("{} ({c})", mm(v)),
+        None => mm(v),
+    };
+    let line =
+        |name: &str, unit: &str, f: &dyn Fn(&super::ControllerSummary) -> String| ComparisonRow {
+            name: name.into(),
+            values: r.controllers.iter().map(f).collect(),
+            unit: unit.into(),
+        };
+    vec![
+        line("Perturbed plants run", "", &|c| c.cases.to_string()),
+        line("Max error, nominal plant", "mm", &|c| {
+            mm(c.nominal_max_error_m)
+        }),
+        line("Worst max error (case)", "mm", &|c| {
+            with_case(c.worst_max_error_m, &c.worst_max_case)
+        }),
+        line("Worst RMS error (case)", "mm", &|c| {
+            with_case(c.worst_rms_error_m, &c.worst_rms_case)
+        }),
+        line("Monte Carlo max error, median / 90 %", "mm", &|c| {
+            format!(
+                "{} / {}",
+                mm(c.monte_carlo_max_error_p50_m),
+                mm(c.monte_carlo_max_error_p90_m)
+            )
+        }),
+        line("Unstable or limit-cycling", "", &|c| {
+            if c.unstable_cases.is_empty() {
+                "none".into()
+            } else {
+                c.unstable_cases.join(", ")
+            }
+        }),
+    ]
+}
+
+fn robustness_note(r: &Robustness) -> String {
+    let g = &r.ranges;
+    format!(
+        "Corners and {} seeded Monte Carlo draws (seed {}): supply pressure ±{} %, mass ±{} %, \
+         bulk modulus ±{} %, air content ×/÷{}, friction ±{} %, true K_vA vs. data sheet ±{} %, \
+         sensor noise {} µm / {} bar RMS.",
+        r.samples,
+        r.seed,
+        sig(g.supply_pressure * 100.0),
+        sig(g.mass * 100.0),
+        sig(g.bulk_modulus * 100.0),
+        sig(g.air_factor),
+        sig(g.friction * 100.0),
+        sig(g.valve_gain * 100.0),
+        sig(g.position_noise_m * 1e6),
+        sig(g.pressure_noise_pa / 1e5),
+    )
 }
 
 /// The M-STA metric rows with the benchmark's values beside them.

@@ -28,6 +28,8 @@ pub struct Context {
     pub valve: Option<Component>,
     pub cylinder: Option<Component>,
     pub benchmark: Option<Benchmark>,
+    /// The robustness check of the exported parameters.
+    pub robustness: Option<super::Robustness>,
     pub log: Vec<LogEntry>,
     /// ISO 8601 UTC; defaults to now.
     pub date_utc: Option<String>,
@@ -62,6 +64,7 @@ pub fn sheet_input(
         metrics: metrics_from(metrics)?,
         program: program(doc),
         benchmark: ctx.benchmark,
+        robustness: ctx.robustness,
         plot: if trace.is_empty() {
             PlotTrace::default()
         } else {

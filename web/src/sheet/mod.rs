@@ -10,6 +10,7 @@
 mod csv;
 mod html;
 pub mod input;
+mod robustness;
 pub mod st;
 mod svg;
 
@@ -19,6 +20,7 @@ use thiserror::Error;
 pub use csv::to_csv;
 pub use html::to_html;
 pub use input::{Context, component_from_catalog, now_utc_iso, sheet_input};
+pub use robustness::{ControllerSummary, Robustness};
 pub use st::to_structured_text;
 
 /// Version tag of the JSON sheet; bump on incompatible changes.
@@ -229,6 +231,8 @@ pub struct SheetInput {
     pub metrics: Metrics,
     pub program: Program,
     pub benchmark: Option<Benchmark>,
+    /// The robustness check of these very parameters, if one was run.
+    pub robustness: Option<Robustness>,
     pub plot: PlotTrace,
     pub log: Vec<LogEntry>,
     pub provenance: Provenance,
@@ -265,6 +269,10 @@ pub struct Sheet {
     pub program: Program,
     #[serde(default)]
     pub benchmark: Option<Benchmark>,
+    /// Perturbed-plant check of the exported parameters and the benchmark
+    /// (`null` when none was run for exactly these parameters).
+    #[serde(default)]
+    pub robustness: Option<Robustness>,
     #[serde(default)]
     pub plot: PlotTrace,
     #[serde(default)]
@@ -296,6 +304,7 @@ impl Sheet {
             metrics: input.metrics,
             program: input.program,
             benchmark: input.benchmark,
+            robustness: input.robustness,
             plot: input.plot,
             log: input.log,
             provenance: input.provenance,

@@ -68,6 +68,7 @@ pub(crate) fn sample_input() -> SheetInput {
                 ..Default::default()
             },
         }),
+        robustness: Some(Robustness::from_report(&sample_robustness())),
         plot: decimate(&t, &e, &u, 100),
         log: vec![LogEntry {
             at: "2026-12-14T09:00:00Z".into(),
@@ -82,6 +83,143 @@ pub(crate) fn sample_input() -> SheetInput {
             model_notes: vec![],
         },
     }
+}
+
+/// A robustness report: the M-STA on the nominal plant and one bad corner,
+/// the PI limit-cycling on the corner and failing on a Monte Carlo draw.
+fn sample_robustness() -> sim_core::tuning::RobustnessReport {
+    use sim_core::tuning::*;
+    let ok = |rms: f64, max: f64, lc: bool| {
+        Outcome::Ok(PointMetrics {
+            rms_error_m: rms,
+            max_error_m: max,
+            steady_state_error_m: 1e-5,
+            chattering_index_per_s: 0.1,
+            limit_cycle_detected: lc,
+            saturation_share: 0.0,
+        })
+    };
+    let case = |name: &str| PlantCase {
+        name: name.into(),
+        ..PlantCase::nominal()
+    };
+    let result = |name: &str, outcome: Outcome| CaseResult {
+        case: case(name),
+        outcome,
+    };
+    let msta: sim_core::control::ControllerConfig = serde_json::from_value(serde_json::json!(
+        {"kind": "msta", "gamma_bar": 4.0, "delta": 8.0, "integral_window_m": 2e-4}
+    ))
+    .unwrap();
+    let pi: sim_core::control::ControllerConfig = serde_json::from_value(serde_json::json!(
+        {"kind": "pi", "kp": 4.0, "ki": 4.0, "kf_pos": 0.45, "kf_neg": 0.29}
+    ))
+    .unwrap();
+    let summarise = |label: &str, c, corners: Vec<CaseResult>, mc: Vec<CaseResult>| {
+        let all: Vec<&CaseResult> = corners.iter().chain(&mc).collect();
+        let worst = |f: fn(&PointMetrics) -> f64| {
+            all.iter()
+                .filter_map(|k| k.outcome.metrics().map(|m| (k.case.name.clone(), f(m))))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(case, value_m)| Worst { case, value_m })
+        };
+        let mc_max: Vec<f64> = mc
+            .iter()
+            .filter_map(|k| k.outcome.metrics().map(|m| m.max_error_m))
+            .collect();
+        ControllerRobustness {
+            label: label.into(),
+            controller: c,
+            worst_rms_error: worst(|m| m.rms_error_m),
+            worst_max_error: worst(|m| m.max_error_m),
+            unstable_cases: all
+                .iter()
+                .filter(|k| !k.outcome.is_stable())
+                .map(|k| k.case.name.clone())
+                .collect(),
+            rms_error_m: None,
+            max_error_m: Distribution::of(&mc_max),
+            corners,
+            monte_carlo: mc,
+        }
+    };
+    RobustnessReport {
+        options: RobustnessOptions::default(),
+        controllers: vec![
+            summarise(
+                "msta",
+                msta,
+                vec![
+                    result("nominal", ok(3e-4, 7e-4, false)),
+                    result("fast and soft", ok(9e-4, 2.5e-3, false)),
+                ],
+                vec![result("mc-1", ok(4e-4, 9e-4, false))],
+            ),
+            summarise(
+                "pi_benchmark",
+                pi,
+                vec![
+                    result("nominal", ok(2e-3, 5e-3, false)),
+                    result("fast and soft", ok(3e-3, 8e-3, true)),
+                ],
+                vec![result(
+                    "mc-1",
+                    Outcome::Failed {
+                        message: "diverged".into(),
+                    },
+                )],
+            ),
+        ],
+    }
+}
+
+#[test]
+fn robustness_is_summarised_per_controller() {
+    let r = Robustness::from_report(&sample_robustness());
+    let m = r.controller("msta").expect("the M-STA is labelled msta");
+    assert_eq!(m.cases, 3);
+    assert_eq!(m.nominal_max_error_m, Some(7e-4));
+    assert_eq!(m.worst_max_error_m, Some(2.5e-3));
+    assert_eq!(m.worst_max_case.as_deref(), Some("fast and soft"));
+    assert_eq!(m.monte_carlo_max_error_p50_m, Some(9e-4));
+    assert!(m.unstable_cases.is_empty());
+    let p = r.controller("pi_benchmark").unwrap();
+    assert_eq!(p.unstable_cases, ["fast and soft", "mc-1"]);
+    assert_eq!(
+        p.monte_carlo_max_error_p90_m, None,
+        "no Monte Carlo run completed"
+    );
+}
+
+#[test]
+fn robustness_appears_in_every_human_and_machine_format() {
+    let s = Sheet::new(sample_input()).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
+    assert_eq!(
+        json["robustness"]["controllers"][0]["worst_max_error_m"],
+        serde_json::json!(2.5e-3)
+    );
+    assert_eq!(json["robustness"]["seed"], serde_json::json!(1));
+    let csv = s.render(Format::Csv);
+    assert!(
+        csv.contains("robustness.msta.worst_max_error,0.0025,m"),
+        "{csv}"
+    );
+    assert!(csv.contains("robustness.pi_benchmark.unstable_cases,fast and soft; mc-1,"));
+    let html = s.render(Format::Html);
+    assert!(html.contains("Robustness on perturbed plants"));
+    assert!(
+        html.contains("2.500 (fast and soft)"),
+        "worst max error in mm with its case"
+    );
+    let mut without = sample_input();
+    without.robustness = None;
+    let s = Sheet::new(without).unwrap();
+    assert!(
+        !s.render(Format::Html)
+            .contains("Robustness on perturbed plants")
+    );
+    assert!(!s.render(Format::Csv).contains("robustness."));
 }
 
 #[test]

@@ -1,0 +1,213 @@
+//! Background tuning jobs (issue #7): a bounded table of jobs with their
+//! progress and outcome, owned by the server state. The CPU work runs under
+//! `spawn_blocking` (its grid points in parallel on the rayon pool); a job
+//! attached to a session writes its result to the session's log *before* it
+//! reports `done`, so a client that saw `done` finds the evidence in the log
+//! and a restart loses nothing that was reported finished.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use serde::Serialize;
+use serde_json::{Value, json};
+use sim_core::tuning::Progress;
+use utoipa::ToSchema;
+
+/// A job's state for `GET /api/v1/tuning/jobs/{id}`.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobStatus {
+    pub id: String,
+    /// `sweep`, `commission` or `robustness`.
+    pub job: String,
+    /// The session the job belongs to (its result is logged there).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub session_id: Option<String>,
+    /// `running`, `done`, `cancelled` or `failed`.
+    pub state: String,
+    /// `{done, total, fraction, cancelled}` in simulation runs.
+    #[schema(value_type = Object)]
+    pub progress: Value,
+    /// The result (when `done`): a sweep with its recommendation, a
+    /// commissioning report or a robustness report.
+    #[schema(value_type = Option<Object>)]
+    pub result: Option<Value>,
+    /// Why it failed (when `failed`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// One job: what it is, how far it got and, once finished, its outcome.
+pub struct Job {
+    kind: &'static str,
+    session_id: Option<String>,
+    pub progress: Progress,
+    outcome: Mutex<Option<Result<Value, String>>>,
+}
+
+impl Job {
+    pub fn new(kind: &'static str, session_id: Option<String>) -> Arc<Self> {
+        Arc::new(Self {
+            kind,
+            session_id,
+            progress: Progress::new(),
+            outcome: Mutex::new(None),
+        })
+    }
+
+    fn outcome(&self) -> MutexGuard<'_, Option<Result<Value, String>>> {
+        // A panic while holding this lock cannot leave a half-written value.
+        self.outcome.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Record the outcome; the job is finished from now on.
+    pub fn finish(&self, out: Result<Value, String>) {
+        *self.outcome() = Some(out);
+    }
+
+    pub fn is_finished(&self) -> bool {
+        self.outcome().is_some()
+    }
+
+    /// The job's state as reported over HTTP.
+    pub fn status(&self, id: &str) -> JobStatus {
+        let snap = self.progress.snapshot();
+        let (state, result, error) = match self.outcome().clone() {
+            None => ("running", None, None),
+            Some(Ok(v)) => ("done", Some(v), None),
+            Some(Err(_)) if snap.cancelled => ("cancelled", None, None),
+            Some(Err(e)) => ("failed", None, Some(e)),
+        };
+        JobStatus {
+            id: id.into(),
+            job: self.kind.into(),
+            session_id: self.session_id.clone(),
+            state: state.into(),
+            progress: json!(snap),
+            result,
+            error,
+        }
+    }
+}
+
+/// The job table. At most `capacity` jobs are kept: registering a job when
+/// full forgets the oldest finished one; if none has finished the new job is
+/// refused (running jobs are also bounded by the batch slots).
+pub struct JobRegistry {
+    capacity: usize,
+    next: AtomicU64,
+    /// id → (registration number, job). A std mutex is right: it is held
+    /// only for look-ups and inserts, never across an `.await`.
+    table: Mutex<HashMap<String, (u64, Arc<Job>)>>,
+}
+
+impl JobRegistry {
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity: capacity.max(1),
+            next: AtomicU64::new(1),
+            table: Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn table(&self) -> MutexGuard<'_, HashMap<String, (u64, Arc<Job>)>> {
+        self.table.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Add a job; its id, or `None` if the table is full of running jobs.
+    pub fn register(&self, job: Arc<Job>) -> Option<String> {
+        let n = self.next.fetch_add(1, Ordering::Relaxed);
+        // Not guessable from the counter alone (ids appear in URLs).
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.subsec_nanos());
+        let id = format!("tj{n}x{nanos:08x}");
+        let mut t = self.table();
+        if t.len() >= self.capacity {
+            let oldest_finished = t
+                .iter()
+                .filter(|(_, (_, j))| j.is_finished())
+                .min_by_key(|(_, (seq, _))| *seq)
+                .map(|(k, _)| k.clone())?;
+            t.remove(&oldest_finished);
+        }
+        t.insert(id.clone(), (n, job));
+        Some(id)
+    }
+
+    pub fn find(&self, id: &str) -> Option<Arc<Job>> {
+        self.table().get(id).map(|(_, j)| j.clone())
+    }
+
+    pub fn remove(&self, id: &str) {
+        self.table().remove(id);
+    }
+
+    /// Cancel every running job of a session (it is being deleted).
+    pub fn cancel_session(&self, session_id: &str) {
+        for (_, job) in self.table().values() {
+            if job.session_id.as_deref() == Some(session_id) && !job.is_finished() {
+                job.progress.cancel();
+            }
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.table().len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_table_forgets_the_oldest_finished_job() {
+        let reg = JobRegistry::new(2);
+        let a = Job::new("sweep", None);
+        let b = Job::new("sweep", None);
+        let ida = reg.register(a.clone()).unwrap();
+        let idb = reg.register(b.clone()).unwrap();
+        // Both running: no room.
+        assert!(reg.register(Job::new("sweep", None)).is_none());
+        b.finish(Ok(json!(1)));
+        a.finish(Ok(json!(2)));
+        let idc = reg.register(Job::new("sweep", None)).unwrap();
+        assert!(reg.find(&ida).is_none(), "a was registered first");
+        assert!(reg.find(&idb).is_some());
+        assert!(reg.find(&idc).is_some());
+        assert_eq!(reg.len(), 2);
+    }
+
+    #[test]
+    fn status_follows_the_outcome() {
+        let job = Job::new("robustness", Some("s1".into()));
+        assert_eq!(job.status("j").state, "running");
+        job.progress.cancel();
+        job.finish(Err("cancelled".into()));
+        assert_eq!(job.status("j").state, "cancelled");
+        let failed = Job::new("sweep", None);
+        failed.finish(Err("diverged".into()));
+        let s = failed.status("k");
+        assert_eq!(
+            (s.state.as_str(), s.error.as_deref()),
+            ("failed", Some("diverged"))
+        );
+    }
+
+    #[test]
+    fn deleting_a_session_cancels_only_its_running_jobs() {
+        let reg = JobRegistry::new(8);
+        let mine = Job::new("sweep", Some("s1".into()));
+        let other = Job::new("sweep", Some("s2".into()));
+        reg.register(mine.clone()).unwrap();
+        reg.register(other.clone()).unwrap();
+        reg.cancel_session("s1");
+        assert!(mine.progress.is_cancelled());
+        assert!(!other.progress.is_cancelled());
+    }
+}

@@ -1,0 +1,192 @@
+//! Tuning jobs of a session against the real server (issue #7): a step-2
+//! sweep and a robustness check run in the background with progress, their
+//! results land in the session's log, and the parameter sheet carries the
+//! robustness block only while the checked parameters are the exported ones.
+
+use std::time::Duration;
+
+use serde_json::{Value, json};
+use tests::Server;
+use tests::client::{create_session, get, send};
+
+use reqwest::Method;
+
+/// Poll a job until it is no longer running (fails after a minute).
+async fn finished(s: &Server, id: &str) -> Value {
+    for _ in 0..600 {
+        let (st, v) = get(s, &format!("/api/v1/tuning/jobs/{id}")).await;
+        assert_eq!(st, 200, "{v}");
+        let f = v["progress"]["fraction"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&f), "progress {f}");
+        if v["state"] != "running" {
+            return v;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    panic!("job {id} did not finish within a minute");
+}
+
+async fn start(s: &Server, session: &str, body: Value) -> (u16, Value) {
+    send(
+        s,
+        Method::POST,
+        &format!("/api/v1/sessions/{session}/tuning/jobs"),
+        &body,
+    )
+    .await
+}
+
+async fn log_kinds(s: &Server, session: &str, kind: &str) -> Vec<Value> {
+    let (st, v) = get(s, &format!("/api/v1/sessions/{session}/log?kind={kind}")).await;
+    assert_eq!(st, 200);
+    v.as_array().unwrap().clone()
+}
+
+async fn sheet_json(s: &Server, session: &str) -> Value {
+    let (st, v) = get(s, &format!("/api/v1/sessions/{session}/sheet?format=json")).await;
+    assert_eq!(st, 200, "{v}");
+    v
+}
+
+#[tokio::test]
+async fn a_session_sweep_is_logged_with_its_recommendation() {
+    let s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    let (st, job) = start(
+        &s,
+        &id,
+        json!({"job": "sweep", "step": "gamma_bar", "values": [1.0, 2.0, 4.0]}),
+    )
+    .await;
+    assert_eq!(st, 202, "{job}");
+    assert_eq!(job["session_id"], id.as_str());
+    let done = finished(&s, job["id"].as_str().unwrap()).await;
+    assert_eq!(done["state"], "done", "{done}");
+    assert_eq!(done["progress"]["fraction"], 1.0);
+    let points = done["result"]["sweep"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 3);
+    // Step 2 holds δ = 100 and no integral whatever the session had (δ 8).
+    assert_eq!(done["result"]["sweep"]["base"]["delta"], 100.0);
+    assert_eq!(done["result"]["sweep"]["base"]["integral_window_m"], 0.0);
+    let rec = &done["result"]["recommendation"];
+    assert!(rec["reason"].as_str().unwrap().contains("γ̄"), "{rec}");
+    let logged = log_kinds(&s, &id, "tuning_sweep").await;
+    assert_eq!(logged.len(), 1, "done means logged");
+    assert_eq!(logged[0]["data"]["recommendation"], *rec);
+    assert_eq!(logged[0]["data"]["controller"]["gamma_bar"], 4.0);
+}
+
+#[tokio::test]
+async fn robustness_reaches_the_sheet_only_for_the_checked_parameters() {
+    let s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    assert!(sheet_json(&s, &id).await["robustness"].is_null());
+    let (st, job) = start(
+        &s,
+        &id,
+        json!({"job": "robustness", "options": {"samples": 2, "seed": 7}}),
+    )
+    .await;
+    assert_eq!(st, 202, "{job}");
+    let done = finished(&s, job["id"].as_str().unwrap()).await;
+    assert_eq!(done["state"], "done", "{done}");
+    let labels: Vec<&str> = done["result"]["controllers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(labels, ["msta", "pi_benchmark"]);
+
+    let sheet = sheet_json(&s, &id).await;
+    let rob = &sheet["robustness"];
+    assert_eq!(rob["seed"], 7);
+    let msta = &rob["controllers"][0];
+    assert_eq!(msta["label"], "msta");
+    let nominal = msta["nominal_max_error_m"].as_f64().unwrap();
+    let worst = msta["worst_max_error_m"].as_f64().unwrap();
+    assert!(
+        nominal > 0.0 && worst >= nominal,
+        "worst {worst} ≥ nominal {nominal}"
+    );
+    assert_eq!(
+        rob["controllers"][1]["controller"]["kind"], "pi",
+        "the verify step's PI"
+    );
+
+    // Other parameters: the old check no longer describes the sheet.
+    let mut c = sheet["tuning"].clone();
+    c = json!({"kind": "msta", "gamma_bar": 3.0, "delta": c["delta"], "integral_window_m": c["integral_window_m"]});
+    let (st, v) = send(
+        &s,
+        Method::PATCH,
+        &format!("/api/v1/sessions/{id}"),
+        &json!({"controller": c}),
+    )
+    .await;
+    assert_eq!(st, 200, "{v}");
+    assert!(sheet_json(&s, &id).await["robustness"].is_null());
+}
+
+#[tokio::test]
+async fn session_jobs_reject_bad_requests_naming_the_field() {
+    let s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    let (st, v) = start(
+        &s,
+        &id,
+        json!({"job": "sweep", "step": "delta", "values": [8.0, 0.5]}),
+    )
+    .await;
+    assert_eq!((st, v["field"].as_str()), (422, Some("values[1]")), "{v}");
+    let (st, v) = start(&s, &id, json!({"job": "sweep", "step": "warp"})).await;
+    assert_eq!(st, 422, "{v}");
+    assert_eq!(v["field"], "step");
+    let (st, v) = start(
+        &s,
+        &id,
+        json!({"job": "robustness", "options": {"samples": 1000000}}),
+    )
+    .await;
+    assert_eq!(
+        (st, v["field"].as_str()),
+        (422, Some("options.samples")),
+        "{v}"
+    );
+    let (st, _) = start(&s, "no-such-session", json!({"job": "robustness"})).await;
+    assert_eq!(st, 404);
+
+    // A PI session has no M-STA to sweep.
+    let pi = create_session(&s, "axis2_tc1", 1.0).await;
+    let (st, v) = start(&s, &pi, json!({"job": "sweep", "step": "gamma_bar"})).await;
+    assert_eq!(
+        (st, v["field"].as_str()),
+        (409, Some("controller.kind")),
+        "{v}"
+    );
+}
+
+#[tokio::test]
+async fn a_cancelled_session_job_logs_nothing() {
+    let s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    let (st, job) = start(
+        &s,
+        &id,
+        json!({"job": "robustness", "options": {"samples": 200}}),
+    )
+    .await;
+    assert_eq!(st, 202, "{job}");
+    let jid = job["id"].as_str().unwrap();
+    let (st, v) = send(
+        &s,
+        Method::DELETE,
+        &format!("/api/v1/tuning/jobs/{jid}"),
+        &json!({}),
+    )
+    .await;
+    assert_eq!(st, 200, "{v}");
+    let done = finished(&s, jid).await;
+    assert_eq!(done["state"], "cancelled", "{done}");
+    assert!(log_kinds(&s, &id, "robustness").await.is_empty());
+}

@@ -1,0 +1,139 @@
+//! The robustness block of the parameter sheet (issue #7): how the exported
+//! parameters and the PI benchmark did on perturbed plants (supply pressure,
+//! mass, bulk modulus and air, friction, K_vA error, sensor noise), as
+//! corners and a seeded Monte Carlo — worst cases, distributions and any
+//! instability, summarised from sim-core's `RobustnessReport`.
+
+use serde::{Deserialize, Serialize};
+use sim_core::tuning::{ControllerRobustness, PerturbationRanges, RobustnessReport};
+
+/// The robustness check behind the sheet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Robustness {
+    /// The perturbation ranges (relative, e.g. 0.1 = ±10 %; noise as RMS).
+    pub ranges: PerturbationRanges,
+    /// Monte Carlo samples per controller.
+    pub samples: usize,
+    /// Seed of the draws and the sensor noise (the check is reproducible).
+    pub seed: u64,
+    /// One summary per controller: the exported M-STA first.
+    pub controllers: Vec<ControllerSummary>,
+}
+
+/// One controller's results over all perturbed plants.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerSummary {
+    /// `msta` (the exported parameters) or `pi_benchmark`.
+    pub label: String,
+    /// The controller as a scenario `controller` object.
+    pub controller: serde_json::Value,
+    /// Plants run (corners, nominal included, plus Monte Carlo samples).
+    pub cases: usize,
+    /// RMS and max error on the nominal plant, m.
+    pub nominal_rms_error_m: Option<f64>,
+    pub nominal_max_error_m: Option<f64>,
+    /// The worst RMS error over all completed cases, m, and its case.
+    pub worst_rms_error_m: Option<f64>,
+    pub worst_rms_case: Option<String>,
+    /// The worst max error over all completed cases, m, and its case.
+    pub worst_max_error_m: Option<f64>,
+    pub worst_max_case: Option<String>,
+    /// Median and 90th percentile of the Monte Carlo max errors, m.
+    pub monte_carlo_max_error_p50_m: Option<f64>,
+    pub monte_carlo_max_error_p90_m: Option<f64>,
+    /// Median and 90th percentile of the Monte Carlo RMS errors, m.
+    pub monte_carlo_rms_error_p50_m: Option<f64>,
+    pub monte_carlo_rms_error_p90_m: Option<f64>,
+    /// Cases that diverged or showed a limit cycle at a dwell.
+    pub unstable_cases: Vec<String>,
+}
+
+impl Robustness {
+    /// Summarise a report. The exported controller's label becomes `msta`
+    /// whatever the job called it.
+    pub fn from_report(r: &RobustnessReport) -> Self {
+        Self {
+            ranges: r.options.ranges,
+            samples: r.options.samples,
+            seed: r.options.seed,
+            controllers: r.controllers.iter().map(ControllerSummary::of).collect(),
+        }
+    }
+
+    /// The summary of one controller by label.
+    pub fn controller(&self, label: &str) -> Option<&ControllerSummary> {
+        self.controllers.iter().find(|c| c.label == label)
+    }
+}
+
+impl ControllerSummary {
+    fn of(c: &ControllerRobustness) -> Self {
+        let nominal = c
+            .corners
+            .iter()
+            .find(|k| k.case.name == "nominal")
+            .and_then(|k| k.outcome.metrics());
+        let label = match c.label.as_str() {
+            "pi_benchmark" => "pi_benchmark".to_string(),
+            _ if c.controller.kind() == "msta" => "msta".to_string(),
+            other => other.to_string(),
+        };
+        Self {
+            label,
+            controller: serde_json::to_value(&c.controller).unwrap_or_default(),
+            cases: c.corners.len() + c.monte_carlo.len(),
+            nominal_rms_error_m: nominal.map(|m| m.rms_error_m),
+            nominal_max_error_m: nominal.map(|m| m.max_error_m),
+            worst_rms_error_m: c.worst_rms_error.as_ref().map(|w| w.value_m),
+            worst_rms_case: c.worst_rms_error.as_ref().map(|w| w.case.clone()),
+            worst_max_error_m: c.worst_max_error.as_ref().map(|w| w.value_m),
+            worst_max_case: c.worst_max_error.as_ref().map(|w| w.case.clone()),
+            monte_carlo_max_error_p50_m: c.max_error_m.map(|d| d.p50),
+            monte_carlo_max_error_p90_m: c.max_error_m.map(|d| d.p90),
+            monte_carlo_rms_error_p50_m: c.rms_error_m.map(|d| d.p50),
+            monte_carlo_rms_error_p90_m: c.rms_error_m.map(|d| d.p90),
+            unstable_cases: c.unstable_cases.clone(),
+        }
+    }
+
+    /// One plain-text line for the commissioning log.
+    pub fn line(&self) -> String {
+        let mm = |m: f64| format!("{:.3} mm", m * 1e3);
+        let mut s = format!("{}: {} perturbed plants", self.label, self.cases);
+        if let (Some(v), Some(case)) = (self.worst_max_error_m, &self.worst_max_case) {
+            s.push_str(&format!("; worst max error {} ({case})", mm(v)));
+        }
+        if let (Some(v), Some(case)) = (self.worst_rms_error_m, &self.worst_rms_case) {
+            s.push_str(&format!("; worst RMS error {} ({case})", mm(v)));
+        }
+        if let (Some(p50), Some(p90)) = (
+            self.monte_carlo_max_error_p50_m,
+            self.monte_carlo_max_error_p90_m,
+        ) {
+            s.push_str(&format!(
+                "; Monte Carlo max error median {} / p90 {}",
+                mm(p50),
+                mm(p90)
+            ));
+        }
+        if self.unstable_cases.is_empty() {
+            s.push_str("; no instability or limit cycle");
+        } else {
+            s.push_str(&format!(
+                "; unstable or limit-cycling in {}: {}",
+                self.unstable_cases.len(),
+                self.unstable_cases.join(", ")
+            ));
+        }
+        s
+    }
+
+    /// Display name for tables.
+    pub fn title(&self) -> &str {
+        match self.label.as_str() {
+            "msta" => "M-STA + AGC",
+            "pi_benchmark" => "PI benchmark",
+            other => other,
+        }
+    }
+}
