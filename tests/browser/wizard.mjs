@@ -172,6 +172,28 @@ async function run() {
   check("cursor read-out shows the value under the cursor", legend !== "–" && legend.trim() !== "", `error ${legend} mm`);
   await shot("04-step2");
 
+  // ---- tuning assist: sweep γ̄, accept the recommendation, then override ----
+  await page.click("#run-sweep");
+  await page.waitForFunction(() => document.body.dataset.sweep === "shown" || !document.querySelector("#page-error").hidden, null, { timeout: 180000 });
+  const sweepRows = await page.locator("#sweep-table tbody tr").count();
+  const reason = await text("#sweep-reason");
+  check("the γ̄ sweep shows every grid point and a reasoned recommendation", sweepRows === 25 && reason.includes("Recommended γ̄"), `${sweepRows} points; ${reason.slice(0, 200)}`);
+  const marks = await page.evaluate(() => (window.HT.tuning.plots || []).map((u) => {
+    const last = u.data[u.data.length - 1];
+    return { x: u.data[0].length, marked: last.filter((v) => v != null).length };
+  }));
+  check("metrics are plotted against γ̄ with the recommendation marked", marks.length === 2 && marks.every((m) => m.x === 25 && m.marked === 1), JSON.stringify(marks));
+  const recommended = Number(await page.getAttribute("#accept-recommendation", "data-value"));
+  await page.click("#accept-recommendation");
+  await page.waitForFunction((g) => window.HT.live && window.HT.live.history && Math.abs((document.querySelector("#gamma-bar").value || 0) - g) / g < 0.01, recommended, { timeout: 15000 });
+  const accepted = await page.evaluate(async (sid) => (await window.HT.api.session(sid)).controller, id);
+  check("accepting sets the recommended γ̄ on the session", Math.abs(accepted.gamma_bar - recommended) < 1e-9 && accepted.delta === 100,
+    `recommended ${recommended}, session γ̄ ${accepted.gamma_bar}, δ ${accepted.delta}`);
+  await shot("04-step2-sweep");
+  await page.fill("#gamma-bar", "6");
+  await page.click("#apply-gamma");
+  await waitCycleOfCurrentSet();
+
   // ---- reload mid-wizard resumes ----
   await page.reload();
   await ready();
@@ -182,6 +204,7 @@ async function run() {
   await ready();
   check("opening the session URL resumes at its step", true, page.url());
   check("history survives the reload", (await page.locator("#history tbody tr").count()) >= 2);
+  check("the last sweep is shown again after the reload", (await page.locator("#sweep-table tbody tr").count()) === 25 && (await text("#sweep-note")).includes("Last sweep"));
   await waitCycleOfCurrentSet();
 
   // ---- step 3 ----
@@ -213,6 +236,14 @@ async function run() {
   await page.waitForFunction(() => document.querySelectorAll("#plot-verify-error .u-over").length === 1, null, { timeout: 60000 });
   check("verify plots both controllers", true);
   check("commissioning log is listed", (await page.locator("#log tbody tr").count()) >= 5);
+  await page.fill("#robustness-samples", "4");
+  await page.click("#run-robustness");
+  await page.waitForFunction(() => document.body.dataset.robustness === "shown" || !document.querySelector("#page-error").hidden, null, { timeout: 180000 });
+  const robHead = await text("#robustness-table thead");
+  const robBody = (await text("#robustness-table tbody")).replace(/\s+/g, " ");
+  check("the robustness check compares M-STA and PI on perturbed plants", robHead.includes("M-STA") && robHead.includes("PI benchmark") && /Worst max error/.test(robBody) && /fast and soft|slow and stiff|supply|mass|friction|valve|bulk|air|noise/.test(robBody),
+    robBody.slice(0, 300));
+  check("the check is of the current parameters", await page.locator("#robustness-stale").isHidden());
   await shot("07-verify");
 
   // ---- export ----
@@ -239,12 +270,16 @@ function checkExport(fmt, content, name) {
     try { j = JSON.parse(content); } catch (_) { /* reported below */ }
     check("JSON sheet downloads with schema and tuned values", j && j.schema === "hydrotune.sheet/1" && j.tuning.delta === 8 && j.tuning.gamma_bar === 6 && j.tuning.integral_window_m > 0 && j.provenance && j.provenance.software,
       `${name}: ${j ? JSON.stringify(j.tuning) : content.slice(0, 120)}`);
+    const rob = j && j.robustness;
+    check("JSON sheet carries the robustness check of the exported parameters", rob && rob.samples === 4 && rob.controllers.length === 2 && rob.controllers[0].label === "msta" && rob.controllers[0].worst_max_error_m > 0,
+      rob ? JSON.stringify(rob.controllers.map((c) => [c.label, c.worst_max_error_m, c.worst_max_case])) : "no robustness block");
   } else if (fmt === "csv") {
     check("CSV sheet downloads as name,value,unit", content.startsWith("name,value,unit\n") && /\ntuning\.delta,8,/.test(content), `${name}: ${content.split("\n").length} rows`);
   } else if (fmt === "st") {
     check("Structured Text downloads as a function block", content.includes("FUNCTION_BLOCK FB_HYDROTUNE_MSTA") && content.includes("END_FUNCTION_BLOCK") && content.includes("T_S : LREAL := 0.001"), name);
   } else {
     check("printable HTML sheet has the two SVG plots", (content.match(/<svg/g) || []).length === 2 && content.includes("Parameter sheet"), name);
+    check("printable HTML sheet has the robustness table", content.includes("Robustness on perturbed plants"), name);
   }
 }
 

@@ -14,9 +14,16 @@ window.HT = window.HT || {};
     return Math.max(320, Math.floor((el.clientWidth || 640) - 4));
   }
 
-  function series(label, stroke, dash) {
+  /** A uPlot series; `style` is `true` for dashed or `{ dash, points }` (points only, no line). */
+  function series(label, stroke, style) {
+    const st = typeof style === "object" && style ? style : { dash: !!style };
     const s = { label, stroke, width: 1.4, points: { show: false }, value: (u, v) => (v == null ? "–" : HT.fmt(v, 4)) };
-    if (dash) s.dash = [6, 4];
+    if (st.dash) s.dash = [6, 4];
+    if (st.points) {
+      s.width = 0;
+      s.paths = () => null;
+      s.points = { show: true, size: 11, width: 2, stroke, fill: "#fff" };
+    }
     return s;
   }
 
@@ -140,8 +147,9 @@ window.HT = window.HT || {};
   HT.LivePlots = LivePlots;
 
   /**
-   * A static chart: x values and a list of [label, values, color, dashed].
-   * `logX` for Bode plots.
+   * A static chart: x values and a list of [label, values, color, style]
+   * (style: dashed flag or `{ points: true }` for markers). `logX` for Bode
+   * plots and sweeps over log-spaced grids; `logY` drops values ≤ 0.
    */
   HT.staticPlot = function (el, title, x, lines, opts) {
     if (!el) return null;
@@ -149,12 +157,12 @@ window.HT = window.HT || {};
     const o = opts || {};
     const u = new uPlot({
       title, width: width(el), height: o.height || 190,
-      scales: { x: { time: false, distr: o.logX ? 3 : 1 } },
+      scales: { x: { time: false, distr: o.logX ? 3 : 1 }, y: { distr: o.logY ? 3 : 1 } },
       series: [{ label: o.xLabel || "t [s]", value: (u, v) => (v == null ? "–" : HT.fmt(v, 4)) }]
         .concat(lines.map((l) => series(l[0], l[2] || COLORS.act, l[3]))),
       axes: [{ label: o.xLabel || "" }, { size: 56, space: 22, label: o.yLabel || "" }],
       cursor: { sync: { key: o.sync || "static" }, drag: { x: true, y: false } },
-    }, [x].concat(lines.map((l) => l[1])), el);
+    }, [x].concat(lines.map((l) => (o.logY ? l[1].map((v) => (v > 0 ? v : null)) : l[1]))), el);
     window.addEventListener("resize", () => u.setSize({ width: width(el), height: o.height || 190 }));
     return u;
   };

@@ -287,6 +287,16 @@
     syncKnobs = () => { const c = controller(); if (c.gamma_bar) { set(c.gamma_bar); derived(c.gamma_bar); } };
     syncKnobs();
     await startLive();
+    await sweepCard((g) => { set(g); return applyGamma(g); });
+  }
+
+  /** The tuning-assist card of steps 2–4 (tuning.js); `apply` sets the value. */
+  function sweepCard(apply) {
+    return HT.tuning.initSweep(sid, step, { apply, onError: reportError });
+  }
+
+  function reportError(e) {
+    if (e instanceof HT.ApiError) showApiError(e); else showError(e && e.message ? e.message : String(e));
   }
 
   async function initStep3() {
@@ -311,6 +321,7 @@
     });
     $("#apply-window").addEventListener("click", () => applyWindow());
     input.addEventListener("keydown", (e) => { if (e.key === "Enter") applyWindow(); });
+    await sweepCard((w) => { input.value = HT.fmt(w * 1e3, 4); return setController({ integral_window_m: w }); });
     async function applyWindow() {
       const v = Number(input.value);
       if (!isFinite(v) || v < 0 || input.value === "") {
@@ -331,6 +342,7 @@
     syncKnobs = () => { const c = controller(); if (c.delta) set(c.delta); };
     syncKnobs();
     await startLive();
+    await sweepCard((d) => { set(d); return applyDelta(d); });
   }
 
   // ---------- step 1 ----------
@@ -440,6 +452,7 @@
     await renderLog();
     const last = await lastVerify();
     if (last) await renderVerify(last);
+    await HT.tuning.initRobustness(sid, { controller, onError: reportError, onDone: renderLog });
     $("#run-verify").addEventListener("click", async () => {
       $("#verify-status").textContent = "Running both controllers on the program…";
       try {
@@ -533,6 +546,11 @@
       case "speed": return `Live simulation speed × ${HT.fmt(d.speed, 3)}`;
       case "rename": return `Renamed from "${d.from}" to "${d.to}"`;
       case "evaluation": return `Evaluation: RMS ${HT.fmt(mm(metric(d.metrics, "rms_error_m")), 3)} mm, max ${HT.fmt(mm(metric(d.metrics, "max_error_m")), 3)} mm`;
+      case "tuning_sweep": {
+        const r = d.recommendation || {};
+        return `Sweep of ${r.parameter || "?"} (${((d.sweep || {}).points || []).length} runs): ${HT.fmt(r.value, 4)} recommended – ${r.reason || ""}`;
+      }
+      case "robustness": return "Robustness check: " + (d.controllers || []).map((c) => `${c.label} worst max ${HT.fmt(mm(c.worst_max_error && c.worst_max_error.value_m), 3)} mm${(c.unstable_cases || []).length ? ", unstable in " + c.unstable_cases.length : ""}`).join(" vs ");
       case "verify": { const { mst, pi } = verifyParts(d); return `Verify: M-STA max ${HT.fmt(mm(metric(mst.metrics, "max_error_m")), 3)} mm vs PI ${HT.fmt(mm(metric(pi.metrics, "max_error_m")), 3)} mm`; }
       default: return e.kind;
     }

@@ -1,0 +1,231 @@
+// tuning.js: the tuning assist in the wizard (issue #7). Steps 2–4 get a
+// sweep card: the twin runs the program for a grid of the step's parameter
+// (a background job of the server), the metrics are plotted against the
+// parameter with the recommendation marked, and the engineer accepts it or
+// picks any other point. The verify step gets the robustness check. Results
+// live in the session's log, so a reload shows the last sweep again.
+"use strict";
+
+(function (HT) {
+  const $ = (sel, root) => (root || document).querySelector(sel);
+  const esc = (s) => String(s == null ? "" : s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" }[c]));
+  const mm = (v) => (v == null || !isFinite(v) ? null : v * 1e3);
+
+  /** How each step's parameter is shown. */
+  const STEPS = {
+    step2: { step: "gamma_bar", symbol: "γ̄", unit: "1/s²", scale: 1, logX: true },
+    step3: { step: "integral_window", symbol: "δ_isw", unit: "mm", scale: 1e3, logX: false },
+    step4: { step: "delta", symbol: "δ", unit: "", scale: 1, logX: true },
+  };
+
+  /** Start a job on the session and poll it until it ends. */
+  async function runJob(sid, body, onProgress, control) {
+    const job = await HT.api.post(`/sessions/${sid}/tuning/jobs`, body);
+    control.id = job.id;
+    for (;;) {
+      const s = await HT.api.get(`/tuning/jobs/${job.id}`);
+      onProgress(s.progress || {});
+      if (s.state === "done") return s.result;
+      if (s.state === "cancelled") throw new Error("cancelled");
+      if (s.state === "failed") throw new Error(s.error || "the job failed");
+      await new Promise((r) => setTimeout(r, 250));
+    }
+  }
+
+  function progressBar(el, p) {
+    el.hidden = false;
+    el.value = p.fraction || 0;
+    el.title = `${p.done || 0} of ${p.total || "?"} runs`;
+  }
+
+  /** The last logged result of `kind` that passes `pick`, or null. */
+  async function lastLogged(sid, kind, pick) {
+    try {
+      const log = await HT.api.get(`/sessions/${sid}/log?kind=${kind}&limit=1000`);
+      for (let i = log.length - 1; i >= 0; i--) if (pick(log[i].data)) return log[i];
+    } catch (e) { /* the page works without history */ }
+    return null;
+  }
+
+  // ---------- sweep (steps 2–4) ----------
+
+  /**
+   * The sweep card of a live step. `ctx.apply(value)` sets the step's
+   * parameter (SI units) on the session; `ctx.onError(err)` shows an error.
+   */
+  async function initSweep(sid, pageStep, ctx) {
+    const cfg = STEPS[pageStep];
+    const card = $("#sweep");
+    if (!cfg || !card) return;
+    const status = $("#sweep-status"), bar = $("#sweep-progress");
+    const runBtn = $("#run-sweep"), cancelBtn = $("#cancel-sweep"), accept = $("#accept-recommendation");
+    const control = {};
+    let shown = null;
+
+    function targets() {
+      const t = {};
+      const e = Number($("#target-max-error").value), s = Number($("#target-ss-error").value);
+      if ($("#target-max-error").value !== "" && e > 0) t.max_error_m = e * 1e-3;
+      if ($("#target-ss-error").value !== "" && s > 0) t.max_steady_state_error_m = s * 1e-3;
+      return t;
+    }
+
+    function render(result, note) {
+      shown = result;
+      const sweep = result.sweep, rec = result.recommendation;
+      const pts = sweep.points || [];
+      const x = pts.map((p) => p.value * cfg.scale);
+      const m = (k, f) => pts.map((p) => (p.outcome && p.outcome.status === "ok" ? f(p.outcome[k]) : null));
+      const pick = (arr) => arr.map((v, i) => (i === rec.index && rec.usable ? v : null));
+      const rms = m("rms_error_m", mm), max = m("max_error_m", mm), ss = m("steady_state_error_m", mm);
+      const chat = m("chattering_index_per_s", (v) => v), sat = m("saturation_share", (v) => v * 100);
+      const xLabel = `${cfg.symbol}${cfg.unit ? " [" + cfg.unit + "]" : ""}`;
+      const marker = { points: true };
+      const errPlot = HT.staticPlot($("#plot-sweep-error"), "Error over the program [mm, log scale]", x, [
+        ["RMS error", rms, HT.COLORS.act], ["max error", max, HT.COLORS.err], ["steady-state error", ss, HT.COLORS.xv, true],
+        ["recommended (max error)", pick(max), "#000", marker],
+      ], { logX: cfg.logX, logY: true, xLabel, sync: "sweep" });
+      const valvePlot = HT.staticPlot($("#plot-sweep-valve"), "Valve command: chattering [1/s], saturation [%]", x, [
+        ["chattering index", chat, HT.COLORS.u], ["time in saturation", sat, HT.COLORS.pi, true],
+        ["recommended (chattering)", pick(chat), "#000", marker],
+      ], { logX: cfg.logX, xLabel, sync: "sweep" });
+      HT.tuning.plots = [errPlot, valvePlot];
+      const value = rec.value * cfg.scale;
+      $("#sweep-reason").innerHTML = `<b>Recommended ${esc(cfg.symbol)} = ${HT.fmt(value, 3)}${cfg.unit ? " " + esc(cfg.unit) : ""}</b>${rec.usable ? "" : " (no grid point is acceptable)"}: ${esc(rec.reason)}`
+        + (rec.meets_targets === false ? ' <span class="warning">The targets are not met anywhere on the grid.</span>' : "");
+      accept.hidden = false;
+      accept.disabled = !rec.usable;
+      accept.textContent = `Accept ${cfg.symbol} = ${HT.fmt(value, 3)}`;
+      accept.dataset.value = String(rec.value);
+      $("#sweep-note").textContent = note || "";
+      const verdicts = rec.verdicts || [];
+      $("#sweep-table tbody").innerHTML = pts.map((p, i) => {
+        const o = p.outcome || {}, ok = o.status === "ok";
+        const v = verdicts[i] || {};
+        const why = ok ? (v.acceptable ? "acceptable" : v.rejected_because || "rejected") : "failed: " + (o.message || "");
+        const cls = i === rec.index && rec.usable ? ' class="current"' : "";
+        return `<tr${cls} data-index="${i}"><td class="num">${HT.fmt(p.value * cfg.scale, 3)}</td>
+          <td class="num">${ok ? HT.fmt(mm(o.rms_error_m), 3) : "–"}</td><td class="num">${ok ? HT.fmt(mm(o.max_error_m), 3) : "–"}</td>
+          <td class="num">${ok ? HT.fmt(mm(o.steady_state_error_m), 3) : "–"}</td><td class="num">${ok ? HT.fmt(o.chattering_index_per_s, 3) : "–"}</td>
+          <td class="num">${ok ? HT.fmt(o.saturation_share * 100, 3) : "–"}</td><td>${ok && o.limit_cycle_detected ? "yes" : ""}</td>
+          <td class="small">${esc(why)}</td><td><button type="button" class="small" data-use="${p.value}">use</button></td></tr>`;
+      }).join("");
+      card.querySelectorAll("[data-use]").forEach((b) => b.addEventListener("click", () => ctx.apply(Number(b.dataset.use))));
+      document.body.dataset.sweep = "shown";
+    }
+
+    accept.addEventListener("click", async () => {
+      const v = Number(accept.dataset.value);
+      if (isFinite(v)) await ctx.apply(v);
+    });
+    cancelBtn.addEventListener("click", async () => {
+      if (control.id) { try { await HT.api.del(`/tuning/jobs/${control.id}`); } catch (e) { /* finished meanwhile */ } }
+    });
+    runBtn.addEventListener("click", async () => {
+      runBtn.disabled = true;
+      cancelBtn.hidden = false;
+      status.textContent = "Running the program for every grid point…";
+      try {
+        const result = await runJob(sid, { job: "sweep", step: cfg.step, targets: targets() }, (p) => {
+          progressBar(bar, p);
+          status.textContent = `${p.done || 0} of ${p.total || "?"} runs`;
+        }, control);
+        status.textContent = `Done: ${result.sweep.points.length} runs.`;
+        render(result, "");
+      } catch (e) {
+        status.textContent = e.message === "cancelled" ? "Cancelled." : "";
+        if (e.message !== "cancelled") ctx.onError(e);
+      } finally {
+        runBtn.disabled = false;
+        cancelBtn.hidden = true;
+        control.id = null;
+      }
+    });
+
+    const last = await lastLogged(sid, "tuning_sweep", (d) => d.sweep && d.sweep.step === cfg.step);
+    if (last) {
+      const when = new Date(last.t_ms).toLocaleString();
+      render(last.data, `Last sweep of this step, run ${when} around parameter set ${last.param_set}.`);
+      const t = last.data.targets || {};
+      if (t.max_error_m) $("#target-max-error").value = HT.fmt(t.max_error_m * 1e3, 3);
+    }
+    return { shown: () => shown };
+  }
+
+  // ---------- robustness (verify) ----------
+
+  const LABELS = { msta: "M-STA + AGC", pi_benchmark: "PI benchmark" };
+
+  function caseText(w) {
+    return w ? `${HT.fmt(mm(w.value_m), 3)} (${esc(w.case)})` : "–";
+  }
+
+  function nominal(c) {
+    const n = (c.corners || []).find((k) => k.case && k.case.name === "nominal");
+    return n && n.outcome && n.outcome.status === "ok" ? n.outcome : null;
+  }
+
+  function renderRobustness(report, current, note) {
+    const cs = report.controllers || [];
+    $("#robustness-table thead").innerHTML = "<tr><th>Quantity</th>" + cs.map((c) => `<th>${esc(LABELS[c.label] || c.label)}</th>`).join("") + "<th>Unit</th></tr>";
+    const row = (name, f, unit) => `<tr><td>${name}</td>${cs.map((c) => `<td class="num">${f(c)}</td>`).join("")}<td>${unit}</td></tr>`;
+    const dist = (d) => (d ? `${HT.fmt(mm(d.p50), 3)} / ${HT.fmt(mm(d.p90), 3)} / ${HT.fmt(mm(d.max), 3)}` : "–");
+    $("#robustness-table tbody").innerHTML = [
+      row("Perturbed plants run", (c) => String((c.corners || []).length + (c.monte_carlo || []).length), ""),
+      row("Max error, nominal plant", (c) => HT.fmt(mm((nominal(c) || {}).max_error_m), 3), "mm"),
+      row("Worst max error (case)", (c) => caseText(c.worst_max_error), "mm"),
+      row("Worst RMS error (case)", (c) => caseText(c.worst_rms_error), "mm"),
+      row("Monte Carlo max error: median / 90 % / max", (c) => dist(c.max_error_m), "mm"),
+      row("Unstable or limit-cycling", (c) => ((c.unstable_cases || []).length ? esc(c.unstable_cases.join(", ")) : "none"), ""),
+    ].join("");
+    const o = report.options || {}, g = o.ranges || {};
+    $("#robustness-note").textContent = `${note ? note + " " : ""}Corners and ${o.samples} seeded Monte Carlo plants (seed ${o.seed}): supply ±${HT.fmt(g.supply_pressure * 100, 3)} %, mass ±${HT.fmt(g.mass * 100, 3)} %, bulk modulus ±${HT.fmt(g.bulk_modulus * 100, 3)} %, air ×/÷${HT.fmt(g.air_factor, 3)}, friction ±${HT.fmt(g.friction * 100, 3)} %, true K_vA vs data sheet ±${HT.fmt(g.valve_gain * 100, 3)} %, sensor noise.`;
+    const stale = current && report.controller && !sameTuning(report.controller, current);
+    $("#robustness-stale").hidden = !stale;
+    document.body.dataset.robustness = "shown";
+  }
+
+  /** Same controller kind and the same value for every number both name. */
+  function sameTuning(a, b) {
+    if (a.kind !== b.kind) return false;
+    return Object.keys(a).every((k) => typeof a[k] !== "number" || typeof b[k] !== "number" || Math.abs(a[k] - b[k]) <= 1e-12 * Math.max(1, Math.abs(a[k])));
+  }
+
+  /** The robustness card of the verify step. `ctx.controller()` is the session's. */
+  async function initRobustness(sid, ctx) {
+    const runBtn = $("#run-robustness"), cancelBtn = $("#cancel-robustness");
+    if (!runBtn) return;
+    const status = $("#robustness-status"), bar = $("#robustness-progress");
+    const control = {};
+    cancelBtn.addEventListener("click", async () => {
+      if (control.id) { try { await HT.api.del(`/tuning/jobs/${control.id}`); } catch (e) { /* finished meanwhile */ } }
+    });
+    runBtn.addEventListener("click", async () => {
+      runBtn.disabled = true;
+      cancelBtn.hidden = false;
+      const samples = Math.max(0, Math.min(2000, Math.round(Number($("#robustness-samples").value) || 0)));
+      status.textContent = "Running both controllers on the perturbed plants…";
+      try {
+        const report = await runJob(sid, { job: "robustness", options: { samples, seed: 1 } }, (p) => {
+          progressBar(bar, p);
+          status.textContent = `${p.done || 0} of ${p.total || "?"} runs`;
+        }, control);
+        status.textContent = "Done.";
+        report.controller = ctx.controller();
+        renderRobustness(report, ctx.controller(), "");
+        if (ctx.onDone) await ctx.onDone();
+      } catch (e) {
+        status.textContent = e.message === "cancelled" ? "Cancelled." : "";
+        if (e.message !== "cancelled") ctx.onError(e);
+      } finally {
+        runBtn.disabled = false;
+        cancelBtn.hidden = true;
+        control.id = null;
+      }
+    });
+    const last = await lastLogged(sid, "robustness", (d) => Array.isArray(d.controllers));
+    if (last) renderRobustness(last.data, ctx.controller(), `Last check, run ${new Date(last.t_ms).toLocaleString()} on parameter set ${last.param_set}.`);
+  }
+
+  HT.tuning = { initSweep, initRobustness };
+})(window.HT);
