@@ -55,7 +55,60 @@ fn tune_prints_the_sheet_with_the_recommended_parameters() {
         .as_f64()
         .unwrap();
     assert!(m < pi, "msta {m} vs pi {pi}");
+    // How each value was chosen, structured: all recommended, none overridden.
+    let choices = sheet["choices"].as_array().expect("choices");
+    let params: Vec<&str> = choices
+        .iter()
+        .map(|c| c["parameter"].as_str().unwrap())
+        .collect();
+    assert_eq!(params, ["gamma_bar", "integral_window_m", "delta"]);
+    for c in choices {
+        assert_eq!(c["accepted"], true, "{c}");
+        assert_eq!(
+            c["exported"],
+            sheet["tuning"][c["parameter"].as_str().unwrap()]
+        );
+    }
+    assert!(sheet["robustness"].is_null(), "--no-robustness");
     let _ = std::fs::remove_file(report);
+}
+
+#[test]
+fn tune_puts_the_robustness_check_and_overrides_on_the_sheet() {
+    let out = bin()
+        .args(["tune", "--quiet", "--samples", "2", "--gamma-bar", "3"])
+        .arg(example("axis2_tc1_pi.json"))
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sheet: serde_json::Value = serde_json::from_slice(&out.stdout).expect("sheet JSON");
+    let step2 = &sheet["choices"][0];
+    assert_eq!(
+        (step2["exported"].as_f64(), &step2["accepted"]),
+        (Some(3.0), &serde_json::json!(false))
+    );
+    let rob = &sheet["robustness"];
+    assert_eq!(rob["samples"], 2);
+    let labels: Vec<&str> = rob["controllers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(labels, ["msta", "pi_benchmark"]);
+    let msta = &rob["controllers"][0];
+    assert_eq!(
+        msta["controller"]["gamma_bar"], 3.0,
+        "the check is of the exported M-STA"
+    );
+    assert!(
+        msta["worst_max_error_m"].as_f64().unwrap()
+            >= msta["nominal_max_error_m"].as_f64().unwrap()
+    );
 }
 
 #[test]

@@ -74,6 +74,13 @@ async fn a_session_sweep_is_logged_with_its_recommendation() {
     assert_eq!(logged.len(), 1, "done means logged");
     assert_eq!(logged[0]["data"]["recommendation"], *rec);
     assert_eq!(logged[0]["data"]["controller"]["gamma_bar"], 4.0);
+    // The sheet states the recommendation next to the exported γ̄ (4).
+    let sheet = sheet_json(&s, &id).await;
+    let choice = &sheet["choices"][0];
+    assert_eq!(choice["parameter"], "gamma_bar");
+    assert_eq!(choice["recommended"], rec["value"]);
+    assert_eq!(choice["exported"], 4.0);
+    assert_eq!(choice["accepted"], json!(rec["value"] == json!(4.0)));
 }
 
 #[tokio::test]

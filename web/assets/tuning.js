@@ -38,6 +38,40 @@
     el.title = `${p.done || 0} of ${p.total || "?"} runs`;
   }
 
+  /**
+   * Wire `#run-<name>`, `#cancel-<name>`, `#<name>-progress` and
+   * `#<name>-status` to a session job: `body()` builds the request,
+   * `done(result)` shows the result, `onError(e)` reports a failure.
+   */
+  function bindJob(sid, name, startText, body, done, onError) {
+    const runBtn = $(`#run-${name}`), cancelBtn = $(`#cancel-${name}`);
+    const bar = $(`#${name}-progress`), status = $(`#${name}-status`);
+    const control = {};
+    cancelBtn.addEventListener("click", async () => {
+      if (control.id) { try { await HT.api.del(`/tuning/jobs/${control.id}`); } catch (e) { /* finished meanwhile */ } }
+    });
+    runBtn.addEventListener("click", async () => {
+      runBtn.disabled = true;
+      cancelBtn.hidden = false;
+      status.textContent = startText;
+      try {
+        const result = await runJob(sid, body(), (p) => {
+          progressBar(bar, p);
+          status.textContent = `${p.done || 0} of ${p.total || "?"} runs`;
+        }, control);
+        status.textContent = `Done (${bar.title}).`;
+        await done(result);
+      } catch (e) {
+        status.textContent = e.message === "cancelled" ? "Cancelled." : "";
+        if (e.message !== "cancelled") onError(e);
+      } finally {
+        runBtn.disabled = false;
+        cancelBtn.hidden = true;
+        control.id = null;
+      }
+    });
+  }
+
   /** The last logged result of `kind` that passes `pick`, or null. */
   async function lastLogged(sid, kind, pick) {
     try {
@@ -57,9 +91,7 @@
     const cfg = STEPS[pageStep];
     const card = $("#sweep");
     if (!cfg || !card) return;
-    const status = $("#sweep-status"), bar = $("#sweep-progress");
-    const runBtn = $("#run-sweep"), cancelBtn = $("#cancel-sweep"), accept = $("#accept-recommendation");
-    const control = {};
+    const accept = $("#accept-recommendation");
     let shown = null;
 
     function targets() {
@@ -118,29 +150,9 @@
       const v = Number(accept.dataset.value);
       if (isFinite(v)) await ctx.apply(v);
     });
-    cancelBtn.addEventListener("click", async () => {
-      if (control.id) { try { await HT.api.del(`/tuning/jobs/${control.id}`); } catch (e) { /* finished meanwhile */ } }
-    });
-    runBtn.addEventListener("click", async () => {
-      runBtn.disabled = true;
-      cancelBtn.hidden = false;
-      status.textContent = "Running the program for every grid point…";
-      try {
-        const result = await runJob(sid, { job: "sweep", step: cfg.step, targets: targets() }, (p) => {
-          progressBar(bar, p);
-          status.textContent = `${p.done || 0} of ${p.total || "?"} runs`;
-        }, control);
-        status.textContent = `Done: ${result.sweep.points.length} runs.`;
-        render(result, "");
-      } catch (e) {
-        status.textContent = e.message === "cancelled" ? "Cancelled." : "";
-        if (e.message !== "cancelled") ctx.onError(e);
-      } finally {
-        runBtn.disabled = false;
-        cancelBtn.hidden = true;
-        control.id = null;
-      }
-    });
+    bindJob(sid, "sweep", "Running the program for every grid point…",
+      () => ({ job: "sweep", step: cfg.step, targets: targets() }),
+      (result) => render(result, ""), ctx.onError);
 
     const last = await lastLogged(sid, "tuning_sweep", (d) => d.sweep && d.sweep.step === cfg.step);
     if (last) {
@@ -148,6 +160,7 @@
       render(last.data, `Last sweep of this step, run ${when} around parameter set ${last.param_set}.`);
       const t = last.data.targets || {};
       if (t.max_error_m) $("#target-max-error").value = HT.fmt(t.max_error_m * 1e3, 3);
+      if (t.max_steady_state_error_m) $("#target-ss-error").value = HT.fmt(t.max_steady_state_error_m * 1e3, 3);
     }
     return { shown: () => shown };
   }
@@ -193,36 +206,15 @@
 
   /** The robustness card of the verify step. `ctx.controller()` is the session's. */
   async function initRobustness(sid, ctx) {
-    const runBtn = $("#run-robustness"), cancelBtn = $("#cancel-robustness");
-    if (!runBtn) return;
-    const status = $("#robustness-status"), bar = $("#robustness-progress");
-    const control = {};
-    cancelBtn.addEventListener("click", async () => {
-      if (control.id) { try { await HT.api.del(`/tuning/jobs/${control.id}`); } catch (e) { /* finished meanwhile */ } }
-    });
-    runBtn.addEventListener("click", async () => {
-      runBtn.disabled = true;
-      cancelBtn.hidden = false;
+    if (!$("#run-robustness")) return;
+    bindJob(sid, "robustness", "Running both controllers on the perturbed plants…", () => {
       const samples = Math.max(0, Math.min(2000, Math.round(Number($("#robustness-samples").value) || 0)));
-      status.textContent = "Running both controllers on the perturbed plants…";
-      try {
-        const report = await runJob(sid, { job: "robustness", options: { samples, seed: 1 } }, (p) => {
-          progressBar(bar, p);
-          status.textContent = `${p.done || 0} of ${p.total || "?"} runs`;
-        }, control);
-        status.textContent = "Done.";
-        report.controller = ctx.controller();
-        renderRobustness(report, ctx.controller(), "");
-        if (ctx.onDone) await ctx.onDone();
-      } catch (e) {
-        status.textContent = e.message === "cancelled" ? "Cancelled." : "";
-        if (e.message !== "cancelled") ctx.onError(e);
-      } finally {
-        runBtn.disabled = false;
-        cancelBtn.hidden = true;
-        control.id = null;
-      }
-    });
+      return { job: "robustness", options: { samples, seed: 1 } };
+    }, async (report) => {
+      report.controller = ctx.controller();
+      renderRobustness(report, ctx.controller(), "");
+      if (ctx.onDone) await ctx.onDone();
+    }, ctx.onError);
     const last = await lastLogged(sid, "robustness", (d) => Array.isArray(d.controllers));
     if (last) renderRobustness(last.data, ctx.controller(), `Last check, run ${new Date(last.t_ms).toLocaleString()} on parameter set ${last.param_set}.`);
   }

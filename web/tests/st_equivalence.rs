@@ -52,6 +52,7 @@ fn sheet_for(table: &[(f64, f64)], tuning: sheet::MstaTuning) -> Sheet {
         },
         benchmark: None,
         robustness: None,
+        choices: vec![],
         plot: sheet::PlotTrace::default(),
         log: vec![],
         provenance: sheet::Provenance {

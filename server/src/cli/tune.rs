@@ -207,6 +207,18 @@ fn build_sheet(
             .robustness
             .as_ref()
             .map(sheet::Robustness::from_report),
+        choices: report
+            .steps
+            .iter()
+            .map(|s| {
+                sheet::StepChoice::new(
+                    s.sweep.step,
+                    &s.recommendation,
+                    s.chosen,
+                    s.sweep.points.len(),
+                )
+            })
+            .collect(),
         log: log(report, bench_source),
         ..Context::default()
     };

@@ -12,7 +12,7 @@ use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use serde_json::Value;
 use sim_core::control::ControllerConfig;
-use sim_core::tuning::RobustnessReport;
+use sim_core::tuning::{MstaParams, Recommendation, RobustnessReport, Step};
 use sim_core::{RunOptions, Scenario};
 use utoipa::IntoParams;
 use web::sheet::{self, Benchmark, Context, Format, LogEntry, Sheet};
@@ -129,6 +129,7 @@ fn context(rec: &SessionRecord, log: &[StoredEntry], current: &ControllerConfig)
             .find(|e| e.kind == "verify")
             .and_then(|e| benchmark(&e.data)),
         robustness: robustness_of(log, current),
+        choices: choices_of(log, current),
         log: log
             .iter()
             .filter(|e| e.kind != "cycle_metrics")
@@ -163,6 +164,30 @@ fn robustness_of(log: &[StoredEntry], current: &ControllerConfig) -> Option<shee
         .find(|e| e.kind == "robustness" && e.data.get("controller") == Some(&current))?;
     let report: RobustnessReport = serde_json::from_value(entry.data.clone()).ok()?;
     Some(sheet::Robustness::from_report(&report))
+}
+
+/// The latest sweep of each step next to the exported value.
+fn choices_of(log: &[StoredEntry], current: &ControllerConfig) -> Vec<sheet::StepChoice> {
+    let Some(params) = MstaParams::from_config(current) else {
+        return Vec::new();
+    };
+    [Step::GammaBar, Step::IntegralWindow, Step::Delta]
+        .into_iter()
+        .filter_map(|step| {
+            let entry = log.iter().rev().find(|e| {
+                e.kind == "tuning_sweep"
+                    && e.data.pointer("/sweep/step") == serde_json::to_value(step).ok().as_ref()
+            })?;
+            let rec: Recommendation =
+                serde_json::from_value(entry.data.get("recommendation")?.clone()).ok()?;
+            let runs = entry
+                .data
+                .pointer("/sweep/points")
+                .and_then(Value::as_array)
+                .map_or(0, Vec::len);
+            Some(sheet::StepChoice::new(step, &rec, params.get(step), runs))
+        })
+        .collect()
 }
 
 /// The PI side of a `verify` entry (`pi_benchmark`: {config, design, metrics}).

@@ -453,7 +453,11 @@ fn run_sweep(
     };
     let s = sweep(step, &base, &values, &eval, progress).map_err(sweep_error)?;
     let rec = recommend(&s, targets, criteria);
-    Ok(json!({ "sweep": to_value(&s)?, "recommendation": to_value(&rec)? }))
+    Ok(json!({
+        "sweep": to_value(&s)?,
+        "recommendation": to_value(&rec)?,
+        "targets": to_value(targets)?,
+    }))
 }
 
 fn default_values(

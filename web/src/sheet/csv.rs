@@ -34,6 +34,12 @@ pub fn to_csv(s: &Sheet) -> String {
         r.text("benchmark.controller", &b.controller.to_string(), "");
         metric_rows(&mut r, "benchmark.metrics", &b.metrics);
     }
+    for c in &s.choices {
+        let p = format!("choice.{}", c.parameter);
+        r.num(&format!("{p}.recommended"), c.recommended, "");
+        r.num(&format!("{p}.exported"), c.exported, "");
+        r.text(&format!("{p}.reason"), &c.reason, "");
+    }
     if let Some(rob) = &s.robustness {
         robustness_rows(&mut r, rob);
     }

@@ -53,6 +53,7 @@ struct SheetPage<'a> {
     robustness_columns: Vec<String>,
     robustness: Vec<ComparisonRow>,
     robustness_note: String,
+    choices: Vec<ChoiceRow>,
     error_svg: String,
     command_svg: String,
     flow_table: String,
@@ -76,6 +77,7 @@ pub fn to_html(s: &Sheet) -> String {
             .as_ref()
             .map(robustness_rows)
             .unwrap_or_default(),
+        choices: s.choices.iter().map(choice_row).collect(),
         robustness_note: s
             .robustness
             .as_ref()
@@ -182,6 +184,34 @@ fn tuning_rows(s: &Sheet) -> Vec<Row> {
         ),
         row("Cycle time", "T_s", sig(t.control_period_s * 1e3), "ms"),
     ]
+}
+
+/// One swept step: recommendation, exported value and reason.
+pub struct ChoiceRow {
+    pub step: u8,
+    pub symbol: &'static str,
+    pub recommended: String,
+    pub exported: String,
+    pub unit: &'static str,
+    pub verdict: &'static str,
+    pub reason: String,
+}
+
+fn choice_row(c: &super::StepChoice) -> ChoiceRow {
+    let (symbol, unit, scale) = match c.parameter.as_str() {
+        "gamma_bar" => ("γ̄", "1/s²", 1.0),
+        "integral_window_m" => ("δ_isw", "mm", 1e3),
+        _ => ("δ", "–", 1.0),
+    };
+    ChoiceRow {
+        step: c.step,
+        symbol,
+        recommended: sig(c.recommended * scale),
+        exported: sig(c.exported * scale),
+        unit,
+        verdict: if c.accepted { "accepted" } else { "overridden" },
+        reason: c.reason.clone(),
+    }
 }
 
 /// One quantity compared across several controllers.

@@ -30,6 +30,8 @@ pub struct Context {
     pub benchmark: Option<Benchmark>,
     /// The robustness check of the exported parameters.
     pub robustness: Option<super::Robustness>,
+    /// The sweeps' recommendations next to the exported values.
+    pub choices: Vec<super::StepChoice>,
     pub log: Vec<LogEntry>,
     /// ISO 8601 UTC; defaults to now.
     pub date_utc: Option<String>,
@@ -65,6 +67,7 @@ pub fn sheet_input(
         program: program(doc),
         benchmark: ctx.benchmark,
         robustness: ctx.robustness,
+        choices: ctx.choices,
         plot: if trace.is_empty() {
             PlotTrace::default()
         } else {

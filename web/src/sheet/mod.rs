@@ -8,9 +8,9 @@
 //! `hydrotune tune` build a [`SheetInput`] and call [`Sheet::new`].
 
 mod csv;
+mod evidence;
 mod html;
 pub mod input;
-mod robustness;
 pub mod st;
 mod svg;
 
@@ -18,9 +18,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 pub use csv::to_csv;
+pub use evidence::{ControllerSummary, Robustness, StepChoice};
 pub use html::to_html;
 pub use input::{Context, component_from_catalog, now_utc_iso, sheet_input};
-pub use robustness::{ControllerSummary, Robustness};
 pub use st::to_structured_text;
 
 /// Version tag of the JSON sheet; bump on incompatible changes.
@@ -233,6 +233,8 @@ pub struct SheetInput {
     pub benchmark: Option<Benchmark>,
     /// The robustness check of these very parameters, if one was run.
     pub robustness: Option<Robustness>,
+    /// How steps 2–4 were decided (the latest sweep of each step).
+    pub choices: Vec<StepChoice>,
     pub plot: PlotTrace,
     pub log: Vec<LogEntry>,
     pub provenance: Provenance,
@@ -273,6 +275,10 @@ pub struct Sheet {
     /// (`null` when none was run for exactly these parameters).
     #[serde(default)]
     pub robustness: Option<Robustness>,
+    /// The tuning assist's recommendation per swept step next to the
+    /// exported value (empty when no sweep was run).
+    #[serde(default)]
+    pub choices: Vec<StepChoice>,
     #[serde(default)]
     pub plot: PlotTrace,
     #[serde(default)]
@@ -305,6 +311,7 @@ impl Sheet {
             program: input.program,
             benchmark: input.benchmark,
             robustness: input.robustness,
+            choices: input.choices,
             plot: input.plot,
             log: input.log,
             provenance: input.provenance,

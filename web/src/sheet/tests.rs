@@ -69,6 +69,15 @@ pub(crate) fn sample_input() -> SheetInput {
             },
         }),
         robustness: Some(Robustness::from_report(&sample_robustness())),
+        choices: vec![StepChoice {
+            step: 2,
+            parameter: "gamma_bar".into(),
+            recommended: 6.35,
+            exported: 4.0,
+            accepted: false,
+            reason: "largest γ̄ before the valve command chatters".into(),
+            runs: 25,
+        }],
         plot: decimate(&t, &e, &u, 100),
         log: vec![LogEntry {
             at: "2026-12-14T09:00:00Z".into(),
@@ -192,7 +201,7 @@ fn robustness_is_summarised_per_controller() {
 }
 
 #[test]
-fn robustness_appears_in_every_human_and_machine_format() {
+fn tuning_evidence_appears_in_every_format() {
     let s = Sheet::new(sample_input()).unwrap();
     let json: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
     assert_eq!(
@@ -212,14 +221,24 @@ fn robustness_appears_in_every_human_and_machine_format() {
         html.contains("2.500 (fast and soft)"),
         "worst max error in mm with its case"
     );
+    assert!(
+        csv.contains("choice.gamma_bar.recommended,6.35,\nchoice.gamma_bar.exported,4,"),
+        "{csv}"
+    );
+    assert!(html.contains("How the values were chosen") && html.contains("overridden"));
     let mut without = sample_input();
     without.robustness = None;
+    without.choices.clear();
     let s = Sheet::new(without).unwrap();
     assert!(
         !s.render(Format::Html)
             .contains("Robustness on perturbed plants")
     );
     assert!(!s.render(Format::Csv).contains("robustness."));
+    assert!(
+        !s.render(Format::Html)
+            .contains("How the values were chosen")
+    );
 }
 
 #[test]

@@ -1,11 +1,49 @@
-//! The robustness block of the parameter sheet (issue #7): how the exported
-//! parameters and the PI benchmark did on perturbed plants (supply pressure,
-//! mass, bulk modulus and air, friction, K_vA error, sensor noise), as
-//! corners and a seeded Monte Carlo — worst cases, distributions and any
-//! instability, summarised from sim-core's `RobustnessReport`.
+//! The tuning evidence on the parameter sheet (issue #7): how each step's
+//! value was chosen (the tuning assist's recommendation, its reason, and
+//! whether the engineer kept it), and how the exported parameters and the
+//! PI benchmark did on perturbed plants (supply pressure, mass, bulk
+//! modulus and air, friction, K_vA error, sensor noise) as corners and a
+//! seeded Monte Carlo — worst cases, distributions and any instability,
+//! summarised from sim-core's `RobustnessReport`.
 
 use serde::{Deserialize, Serialize};
-use sim_core::tuning::{ControllerRobustness, PerturbationRanges, RobustnessReport};
+use sim_core::tuning::{
+    ControllerRobustness, PerturbationRanges, Recommendation, RobustnessReport, Step,
+};
+
+/// How one tuning step's exported value relates to the sweep's recommendation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepChoice {
+    /// The guide's step number (2: γ̄, 3: δ_isw, 4: δ).
+    pub step: u8,
+    /// Controller field: `gamma_bar`, `integral_window_m` or `delta`.
+    pub parameter: String,
+    /// The sweep's recommendation (SI units, as the field).
+    pub recommended: f64,
+    /// The value on this sheet.
+    pub exported: f64,
+    /// The exported value is the recommendation (relative difference ≤ 1e-9).
+    pub accepted: bool,
+    /// The recommendation's reason in plain words.
+    pub reason: String,
+    /// Grid points the sweep ran.
+    pub runs: usize,
+}
+
+impl StepChoice {
+    pub fn new(step: Step, rec: &Recommendation, exported: f64, runs: usize) -> Self {
+        let scale = rec.value.abs().max(exported.abs()).max(1e-12);
+        Self {
+            step: step.number(),
+            parameter: step.field().to_string(),
+            recommended: rec.value,
+            exported,
+            accepted: (rec.value - exported).abs() <= 1e-9 * scale,
+            reason: rec.reason.clone(),
+            runs,
+        }
+    }
+}
 
 /// The robustness check behind the sheet.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
