@@ -255,18 +255,34 @@ pub fn derived(doc: &Value, resolver: &dyn ValveResolver) -> Value {
     })
 }
 
-/// The catalogue's sizing check (capacity per direction at full opening
-/// against the constant load, SPEC §5 margin) for a mass load.
+/// Smallest and largest gravity load force, and the largest Coulomb
+/// friction force, at the positions one pass of the program visits, N
+/// (a boom's load and joint friction change with the lever arm, SPEC §3.5).
+fn program_loads(sc: &Scenario) -> (f64, f64, f64) {
+    let program = &sc.reference;
+    let dt = sc.sim.control_period_s.max(1e-3);
+    let n = (program.pass_s() / dt).ceil() as usize;
+    let load = &sc.plant.load;
+    let coulomb = sc.plant.friction.coulomb_n;
+    (0..=n).map(|i| program.sample(i as f64 * dt).x_m).fold(
+        (f64::INFINITY, f64::NEG_INFINITY, 0.0),
+        |(lo, hi, fr), x| {
+            let f = load.gravity_force_n(x);
+            (
+                lo.min(f),
+                hi.max(f),
+                fr.max(coulomb * load.friction_scale(x)),
+            )
+        },
+    )
+}
+
+/// The catalogue's sizing check (capacity per direction at full opening,
+/// SPEC §5 margin) at each direction's worst load over the program.
 fn sizing(sc: &Scenario, peak_ext: f64, peak_ret: f64) -> (Value, Vec<Value>) {
-    use sim_core::params::{LoadParams, SupplyParams};
+    use sim_core::params::SupplyParams;
     let p = &sc.plant;
-    let LoadParams::Mass {
-        gravity_force_n, ..
-    } = p.load
-    else {
-        let note = json!({ "code": "sizing_skipped", "message": "the sizing check needs a constant load (boom loads vary over the stroke)" });
-        return (Value::Null, vec![note]);
-    };
+    let (load_min, load_max, friction) = program_loads(sc);
     let (SupplyParams::Constant {
         tank_pressure_pa, ..
     }
@@ -282,23 +298,61 @@ fn sizing(sc: &Scenario, peak_ext: f64, peak_ret: f64) -> (Value, Vec<Value>) {
         area_b_m2: p.cylinder.area_b_m2,
         supply_pressure_pa: supply_pa(p),
         tank_pressure_pa,
-        load_force_n: gravity_force_n,
-        friction_n: p.friction.coulomb_n,
+        load_force_n: load_max,
+        friction_n: friction,
         peak_extend_m_s: peak_ext,
         peak_retract_m_s: peak_ret,
     };
-    match valve_catalog::sizing::check(&input) {
+    match valve_catalog::sizing::check_load_range(&input, load_min, load_max) {
         Ok(r) => {
+            let mut report = to_json(&r);
+            report["load_force_n"] = json!({ "min": load_min, "max": load_max });
             let w = r
                 .warnings
                 .iter()
                 .map(|m| json!({ "code": "sizing", "message": m }))
                 .collect();
-            (to_json(&r), w)
+            (report, w)
         }
         Err(e) => (
             Value::Null,
             vec![json!({ "code": "sizing_failed", "message": e.to_string() })],
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn preset(name: &str) -> Scenario {
+        let doc = sim_core::presets::scenario_document(name).expect("preset");
+        Scenario::from_value(doc, &sim_core::NoCatalog).expect("valid")
+    }
+
+    #[test]
+    fn the_boom_axis_is_sized_at_its_worst_lever_arm() {
+        let sc = preset("axis2_tc1");
+        let (v_ext, v_ret) = peak_speeds(&sc.reference, sc.sim.control_period_s);
+        let (report, warnings) = sizing(&sc, v_ext, -v_ret);
+        let f = |p: &str| report.pointer(p).and_then(Value::as_f64).expect(p);
+        let (lo, hi) = (f("/load_force_n/min"), f("/load_force_n/max"));
+        assert!(hi - lo > 1e3, "the boom's load varies: {lo} … {hi} N");
+        let at_half = sc.plant.load.gravity_force_n(0.5);
+        assert!((lo..=hi).contains(&at_half));
+        // At x = 0.5 m the bench supply gives Table 2.2's 0.45 / 0.29 m/s;
+        // each direction's worst case over 0.1 … 0.5 m can only be slower.
+        let (ext, ret) = (f("/extend/capacity_m_s"), f("/retract/capacity_m_s"));
+        assert!(ext > 0.3 && ext <= 0.45 + 1e-3, "extend {ext}");
+        assert!(ret > 0.2 && ret <= 0.29 + 1e-3, "retract {ret}");
+        // TC1 is sized to ~85 % of the slower direction (SPEC §5).
+        let used = f("/retract/utilisation");
+        println!(
+            "axis 2 / TC1: load {lo:.0} … {hi:.0} N, capacity extend {ext:.3} / retract {ret:.3} m/s, retract utilisation {used:.3}"
+        );
+        assert!(
+            used > 0.5 && used < 1.0,
+            "retract utilisation {used}: {warnings:?}"
+        );
     }
 }

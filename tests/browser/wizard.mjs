@@ -46,6 +46,23 @@ const api = async (method, path, data) => {
   return { status: r.status(), body: await r.json().catch(() => null) };
 };
 
+const currentParamSet = async () => (await api("GET", `/sessions/${await sessionId()}`)).body.param_set;
+
+/**
+ * Click a control that changes the parameters, wait until the session has
+ * the new parameter set (the PATCH is asynchronous; on a loaded machine it
+ * can land after the click returns), then wait for one of its cycles.
+ */
+async function applyAndWaitCycle(selector) {
+  const before = await currentParamSet();
+  await page.click(selector);
+  for (let i = 0; (await currentParamSet()) === before; i++) {
+    if (i > 300) throw new Error(`${selector}: no new parameter set within 30 s`);
+    await page.waitForTimeout(100);
+  }
+  return waitCycleOfCurrentSet();
+}
+
 /** Wait until a completed cycle with the session's current parameter set shows. */
 async function waitCycleOfCurrentSet(timeout) {
   const id = await sessionId();
@@ -122,6 +139,8 @@ async function run() {
   const kva = await text("#derived tbody tr:first-child td.num");
   check("step 1 shows the data-sheet values", derivedRows >= 8 && kva !== "–", `K̂_vA = ${kva}`);
   check("step 1 shows the linear model", (await page.locator("#linear tbody tr").count()) >= 2, await text("#critical-position"));
+  const capacity = (await text("#derived tbody")).split("\n").filter((l) => l.includes("drive capacity"));
+  check("step 1 sizes the valve against the program in both directions", capacity.length === 2 && capacity.every((l) => /\d \/ \d/.test(l) && l.includes("% used")), capacity.join(" | "));
   await shot("03-step1");
 
   // ---- step 2: live plots and γ̄ ----
@@ -133,11 +152,9 @@ async function run() {
   const n2 = await page.evaluate(() => Number(document.body.dataset.samples));
   check("plot data keeps arriving", n2 > n1, `${n1} → ${n2} samples in 1.5 s`);
   await page.fill("#gamma-bar", "1");
-  await page.click("#apply-gamma");
-  const low = await waitCycleOfCurrentSet();
+  const low = await applyAndWaitCycle("#apply-gamma");
   await page.fill("#gamma-bar", "6");
-  await page.click("#apply-gamma");
-  const high = await waitCycleOfCurrentSet();
+  const high = await applyAndWaitCycle("#apply-gamma");
   check("changing γ̄ changes the live metrics", high.paramSet !== low.paramSet && (high.rms !== low.rms || high.max !== low.max),
     `γ̄ 1: RMS ${low.rms} mm, max ${low.max} mm; γ̄ 6: RMS ${high.rms} mm, max ${high.max} mm`);
   const hist = await page.locator("#history tbody tr").count();
@@ -184,15 +201,13 @@ async function run() {
   }));
   check("metrics are plotted against γ̄ with the recommendation marked", marks.length === 2 && marks.every((m) => m.x === 25 && m.marked === 1), JSON.stringify(marks));
   const recommended = Number(await page.getAttribute("#accept-recommendation", "data-value"));
-  await page.click("#accept-recommendation");
-  await page.waitForFunction((g) => window.HT.live && window.HT.live.history && Math.abs((document.querySelector("#gamma-bar").value || 0) - g) / g < 0.01, recommended, { timeout: 15000 });
+  await applyAndWaitCycle("#accept-recommendation");
   const accepted = await page.evaluate(async (sid) => (await window.HT.api.session(sid)).controller, id);
   check("accepting sets the recommended γ̄ on the session", Math.abs(accepted.gamma_bar - recommended) < 1e-9 && accepted.delta === 100,
     `recommended ${recommended}, session γ̄ ${accepted.gamma_bar}, δ ${accepted.delta}`);
   await shot("04-step2-sweep");
   await page.fill("#gamma-bar", "6");
-  await page.click("#apply-gamma");
-  await waitCycleOfCurrentSet();
+  await applyAndWaitCycle("#apply-gamma");
 
   // ---- reload mid-wizard resumes ----
   await page.reload();
@@ -213,16 +228,14 @@ async function run() {
   const ss = await text("#ss-reference");
   await page.click("#window-from-ss");
   if (!(Number(await page.inputValue("#window-mm")) > 0)) await page.fill("#window-mm", "0.2");
-  await page.click("#apply-window");
-  const w = await waitCycleOfCurrentSet();
+  const w = await applyAndWaitCycle("#apply-window");
   check("step 3 applies the integral window", Number(await page.inputValue("#window-mm")) > 0, `standing error ${ss} mm, window ${await page.inputValue("#window-mm")} mm, RMS ${w.rms} mm`);
   await shot("05-step3");
 
   // ---- step 4 ----
   await next("step4");
   await page.fill("#delta", "8");
-  await page.click("#apply-delta");
-  const d = await waitCycleOfCurrentSet();
+  const d = await applyAndWaitCycle("#apply-delta");
   check("step 4 applies δ = 8", d.rms > 0, `RMS ${d.rms} mm, max ${d.max} mm`);
   await shot("06-step4");
 
@@ -250,6 +263,8 @@ async function run() {
   await next("export");
   await page.waitForFunction(() => document.querySelector("#st-preview").textContent.includes("FUNCTION_BLOCK"), null, { timeout: 30000 });
   await shot("08-export");
+  const summary = (await text("#sheet-summary tbody")).replace(/\s+/g, " ");
+  check("the export summary names the sweep choice and the robustness result", /Step 2 sweep recommended [0-9.]+, exported 6(\.0+)? \(overridden\)/.test(summary) && /Robustness check worst max error/.test(summary), summary.slice(-300));
   for (const fmt of ["json", "csv", "st"]) {
     const [dl] = await Promise.all([page.waitForEvent("download"), page.click("#dl-" + fmt)]);
     const content = readFileSync(await dl.path(), "utf8");

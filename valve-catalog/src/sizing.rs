@@ -239,9 +239,27 @@ pub fn for_valve(
 
 /// Run the check.
 pub fn check(input: &SizingInput) -> Result<SizingReport, CatalogError> {
-    input.validate()?;
-    let extend = direction(input.extend(), input.peak_extend_m_s, input);
-    let retract = direction(input.retract(), input.peak_retract_m_s, input);
+    check_load_range(input, input.load_force_n, input.load_force_n)
+}
+
+/// [`check`] for a load that varies over the stroke (a boom: gravity acts
+/// through a changing lever arm): each direction is checked at its worst
+/// case, extension against the largest load force the program meets and
+/// retraction against the smallest (`input.load_force_n` is not used).
+pub fn check_load_range(
+    input: &SizingInput,
+    load_min_n: f64,
+    load_max_n: f64,
+) -> Result<SizingReport, CatalogError> {
+    let at = |f: f64| SizingInput {
+        load_force_n: f,
+        ..*input
+    };
+    let (heavy, light) = (at(load_max_n), at(load_min_n));
+    heavy.validate()?;
+    light.validate()?;
+    let extend = direction(heavy.extend(), input.peak_extend_m_s, &heavy);
+    let retract = direction(light.retract(), input.peak_retract_m_s, &light);
     let mut warnings = Vec::new();
     warn("extend", &extend, input.peak_extend_m_s, &mut warnings);
     warn("retract", &retract, input.peak_retract_m_s, &mut warnings);
@@ -344,6 +362,32 @@ mod tests {
             "{:?}",
             r.warnings
         );
+    }
+
+    #[test]
+    fn a_varying_load_is_checked_at_each_directions_worst_case() {
+        let inp = axis2(0.1, 0.1);
+        let r = check_load_range(&inp, 5_000.0, 30_000.0).unwrap();
+        let heavy = check(&SizingInput {
+            load_force_n: 30_000.0,
+            ..inp
+        })
+        .unwrap();
+        let light = check(&SizingInput {
+            load_force_n: 5_000.0,
+            ..inp
+        })
+        .unwrap();
+        assert_eq!(
+            r.extend, heavy.extend,
+            "extension is slowest at the heaviest load"
+        );
+        assert_eq!(
+            r.retract, light.retract,
+            "retraction is slowest at the lightest load"
+        );
+        assert!(r.extend.capacity_m_s < light.extend.capacity_m_s);
+        assert!(r.retract.capacity_m_s < heavy.retract.capacity_m_s);
     }
 
     #[test]

@@ -385,6 +385,10 @@
       const util = c && c.utilisation != null ? ` (${HT.fmt(c.utilisation * 100, 3)} % used)` : "";
       rows.push([`Peak program speed / drive capacity, ${label}`, "v", `${HT.fmt(Math.abs(peak[dir]), 3)} / ${HT.fmt(c && c.capacity_m_s, 3)}${util}`, "m/s"]);
     }
+    const f = sz.load_force_n;
+    if (f && f.max - f.min > 1e-6 * Math.max(1, Math.abs(f.max))) {
+      rows.push(["Load force over the program (capacity at each direction's worst)", "F<sub>g</sub>", `${HT.fmt(f.min / 1e3, 3)} … ${HT.fmt(f.max / 1e3, 3)}`, "kN"]);
+    }
     return rows;
   }
 
@@ -572,13 +576,27 @@
         ["γ̄", HT.fmt(t.gamma_bar, 4) + " 1/s²"], ["δ", HT.fmt(t.delta, 4)], ["δ_isw", HT.fmt(t.integral_window_m * 1e3, 3) + " mm"],
         ["RMS / max error", `${HT.fmt(m.rms_error_m * 1e3, 3)} / ${HT.fmt(m.max_error_m * 1e3, 3)} mm`],
         ["Program", esc(sheet.program && sheet.program.description)],
-      ].map((r) => `<tr><td>${r[0]}</td><td>${r[1]}</td></tr>`).join("");
+      ].concat(evidenceRows(sheet)).map((r) => `<tr><td>${r[0]}</td><td>${r[1]}</td></tr>`).join("");
       const res = await fetch(HT.api.sheetUrl(sid, "st"));
       $("#st-preview").textContent = await res.text();
     } catch (e) {
       $("#st-preview").textContent = "";
       if (e instanceof HT.ApiError) showApiError(e); else showError(String(e));
     }
+  }
+
+  /** Summary rows for the sheet's tuning evidence (choices, robustness). */
+  function evidenceRows(sheet) {
+    const rows = (sheet.choices || []).map((c) => {
+      const k = c.parameter === "integral_window_m" ? 1e3 : 1;
+      return [`Step ${c.step} sweep`, `recommended ${HT.fmt(c.recommended * k, 4)}, exported ${HT.fmt(c.exported * k, 4)}${k !== 1 ? " mm" : ""} (${c.accepted ? "accepted" : "overridden"})`];
+    });
+    const rob = sheet.robustness;
+    const m = rob && (rob.controllers || []).find((c) => c.label === "msta");
+    rows.push(["Robustness check", m
+      ? `worst max error ${HT.fmt(m.worst_max_error_m * 1e3, 3)} mm (${esc(m.worst_max_case)}) over ${m.cases} plants; ${m.unstable_cases.length ? "unstable in " + esc(m.unstable_cases.join(", ")) : "no instability"}`
+      : "not run for these parameters (verify step)"]);
+    return rows;
   }
 
   // ---------- setup ----------
