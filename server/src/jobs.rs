@@ -145,8 +145,18 @@ impl JobRegistry {
 
     /// Cancel every running job of a session (it is being deleted).
     pub fn cancel_session(&self, session_id: &str) {
+        self.cancel_where(|j| j.session_id.as_deref() == Some(session_id));
+    }
+
+    /// Cancel every running job (the server shuts down: runs in flight
+    /// finish, no new one starts, so shutdown does not wait for a long check).
+    pub fn cancel_all(&self) {
+        self.cancel_where(|_| true);
+    }
+
+    fn cancel_where(&self, pick: impl Fn(&Job) -> bool) {
         for (_, job) in self.table().values() {
-            if job.session_id.as_deref() == Some(session_id) && !job.is_finished() {
+            if pick(job) && !job.is_finished() {
                 job.progress.cancel();
             }
         }

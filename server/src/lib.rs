@@ -32,12 +32,14 @@ pub async fn serve_with_listener(
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let state = AppState::new(config, store, stop_rx);
     let live = state.live.clone();
+    let jobs = state.jobs.clone();
     let sockets = state.sockets.clone();
     let router = app(state);
     let graceful = async move {
         shutdown.await;
         tracing::info!("shutting down: stopping live simulations");
         live.stop_all("server shutting down");
+        jobs.cancel_all();
         let _ = stop_tx.send(true);
     };
     axum::serve(listener, router)

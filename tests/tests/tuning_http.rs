@@ -197,3 +197,23 @@ async fn a_cancelled_session_job_logs_nothing() {
     assert_eq!(done["state"], "cancelled", "{done}");
     assert!(log_kinds(&s, &id, "robustness").await.is_empty());
 }
+
+#[tokio::test]
+async fn shutdown_cancels_a_long_job_instead_of_waiting_for_it() {
+    let mut s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    // About 4 000 runs of the 11 s program: far longer than the patience below.
+    let (st, job) = start(
+        &s,
+        &id,
+        json!({"job": "robustness", "options": {"samples": 2000}}),
+    )
+    .await;
+    assert_eq!(st, 202, "{job}");
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let t0 = std::time::Instant::now();
+    let status = s.terminate();
+    let took = t0.elapsed();
+    assert!(status.success(), "{status:?}");
+    assert!(took < Duration::from_secs(10), "shutdown took {took:?}");
+}
