@@ -105,6 +105,27 @@ async fn robustness_reaches_the_sheet_only_for_the_checked_parameters() {
         .collect();
     assert_eq!(labels, ["msta", "pi_benchmark"]);
 
+    let (st, newest) = get(
+        &s,
+        &format!("/api/v1/sessions/{id}/log?newest_first=true&limit=2"),
+    )
+    .await;
+    assert_eq!(st, 200);
+    let seqs: Vec<i64> = newest
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["seq"].as_i64().unwrap())
+        .collect();
+    assert!(
+        seqs.len() == 2 && seqs[0] > seqs[1],
+        "newest first: {seqs:?}"
+    );
+    assert_eq!(
+        newest[0]["kind"], "robustness",
+        "the check is the latest entry"
+    );
+
     let sheet = sheet_json(&s, &id).await;
     let rob = &sheet["robustness"];
     assert_eq!(rob["seed"], 7);

@@ -75,8 +75,10 @@
   /** The last logged result of `kind` that passes `pick`, or null. */
   async function lastLogged(sid, kind, pick) {
     try {
-      const log = await HT.api.get(`/sessions/${sid}/log?kind=${kind}&limit=1000`);
-      for (let i = log.length - 1; i >= 0; i--) if (pick(log[i].data)) return log[i];
+      // Newest first: the page needs only the latest match, not every
+      // earlier (possibly large) result.
+      const log = await HT.api.get(`/sessions/${sid}/log?kind=${kind}&newest_first=true&limit=50`);
+      for (const e of log) if (pick(e.data)) return e;
     } catch (e) { /* the page works without history */ }
     return null;
   }

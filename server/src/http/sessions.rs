@@ -13,7 +13,7 @@ use super::error::{ApiError, ErrorBody};
 use super::extract::ApiJson;
 use crate::sessions::{self, SessionPatch, Source};
 use crate::state::AppState;
-use crate::store::{LogEntry, SessionRecord};
+use crate::store::{LogEntry, LogOrder, SessionRecord};
 use crate::wizard::{self, Need};
 
 /// Body of `POST /api/v1/sessions`.
@@ -268,6 +268,9 @@ pub struct LogQuery {
     pub limit: Option<i64>,
     /// Only entries of this kind.
     pub kind: Option<String>,
+    /// `true`: the newest `limit` entries, newest first (default false:
+    /// oldest first).
+    pub newest_first: Option<bool>,
 }
 
 /// The append-only commissioning log.
@@ -280,9 +283,14 @@ pub async fn log(
 ) -> Result<Json<Vec<LogEntry>>, ApiError> {
     sessions::get(&state, &id).await?;
     let limit = q.limit.unwrap_or(1000).clamp(1, 10_000);
+    let order = if q.newest_first.unwrap_or(false) {
+        LogOrder::NewestFirst
+    } else {
+        LogOrder::OldestFirst
+    };
     let entries = state
         .store
-        .read_log(id, q.after.unwrap_or(0), limit, q.kind)
+        .read_log(id, q.after.unwrap_or(0), limit, q.kind, order)
         .await?;
     Ok(Json(entries))
 }

@@ -21,7 +21,7 @@ use super::error::{ApiError, ErrorBody};
 use super::simulate::{batch, validated_for_batch};
 use crate::sessions;
 use crate::state::AppState;
-use crate::store::{LogEntry as StoredEntry, SessionRecord};
+use crate::store::{LogEntry as StoredEntry, LogOrder, SessionRecord};
 
 /// Trace samples kept of the sheet's run (the sheet decimates further).
 const MAX_TRACE: usize = 20_000;
@@ -52,7 +52,7 @@ pub async fn sheet(
     require_msta(&scenario)?;
     let log = state
         .store
-        .read_log(rec.id.clone(), 0, 10_000, None)
+        .read_log(rec.id.clone(), 0, 10_000, None, LogOrder::OldestFirst)
         .await?;
     let ctx = context(&rec, &log, &scenario.controller);
     let text = batch(&state, move || render(&scenario, ctx, format)).await?;

@@ -53,6 +53,14 @@ impl NewLogEntry {
     }
 }
 
+/// Order of [`Store::read_log`] results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogOrder {
+    #[default]
+    OldestFirst,
+    NewestFirst,
+}
+
 /// One commissioning-log entry as stored.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct LogEntry {
@@ -299,20 +307,28 @@ impl Store {
         });
     }
 
-    /// Log entries with `seq > after`, oldest first, at most `limit`.
+    /// Log entries with `seq > after`, at most `limit`: the oldest first,
+    /// or with `order` [`LogOrder::NewestFirst`] the newest (e.g. the latest
+    /// robustness check without reading every earlier one).
     pub async fn read_log(
         &self,
         id: String,
         after: i64,
         limit: i64,
         kind: Option<String>,
+        order: LogOrder,
     ) -> Result<Vec<LogEntry>, StoreError> {
         self.call(move |conn| {
-            let mut stmt = conn.prepare(
+            let sql = format!(
                 "SELECT seq, t_ms, kind, param_set, data FROM log
                  WHERE session_id = ?1 AND seq > ?2 AND (?3 IS NULL OR kind = ?3)
-                 ORDER BY seq LIMIT ?4",
-            )?;
+                 ORDER BY seq {} LIMIT ?4",
+                match order {
+                    LogOrder::OldestFirst => "ASC",
+                    LogOrder::NewestFirst => "DESC",
+                }
+            );
+            let mut stmt = conn.prepare(&sql)?;
             let rows = stmt.query_map(params![id, after, kind, limit], |r| {
                 let data: String = r.get(4)?;
                 Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, data))
@@ -372,7 +388,10 @@ mod tests {
         );
         let entries = vec![NewLogEntry::new("cycle_metrics", json!({"rms": 1}))];
         assert!(store.append_log("a".into(), 2, entries).await.unwrap());
-        let log = store.read_log("a".into(), 0, 100, None).await.unwrap();
+        let log = store
+            .read_log("a".into(), 0, 100, None, LogOrder::OldestFirst)
+            .await
+            .unwrap();
         let kinds: Vec<_> = log.iter().map(|e| (e.kind.as_str(), e.param_set)).collect();
         assert_eq!(
             kinds,
