@@ -238,3 +238,48 @@ async fn shutdown_cancels_a_long_job_instead_of_waiting_for_it() {
     assert!(status.success(), "{status:?}");
     assert!(took < Duration::from_secs(10), "shutdown took {took:?}");
 }
+
+#[tokio::test]
+async fn a_scenario_job_runs_without_a_session() {
+    let s = Server::start(&[]);
+    let scenario = tests::client::preset(&s, "axis3_tc3").await;
+    let (st, job) = send(
+        &s,
+        Method::POST,
+        "/api/v1/tuning/jobs",
+        &json!({"job": "sweep", "scenario": scenario, "step": "delta", "values": [100.0, 8.0],
+                "base": {"gamma_bar": 3.0, "delta": 100.0, "integral_window_m": 0.0002,
+                         "error_unit_m": 0.001, "compensator": "agc"}}),
+    )
+    .await;
+    assert_eq!(st, 202, "{job}");
+    assert!(job.get("session_id").is_none());
+    let done = finished(&s, job["id"].as_str().unwrap()).await;
+    assert_eq!(done["state"], "done", "{done}");
+    assert_eq!(done["result"]["sweep"]["base"]["gamma_bar"], 3.0);
+    let (st, v) = send(
+        &s,
+        Method::POST,
+        "/api/v1/tuning/jobs",
+        &json!({"job": "robustness"}),
+    )
+    .await;
+    assert_eq!((st, v["field"].as_str()), (422, Some("scenario")), "{v}");
+}
+
+#[tokio::test]
+async fn a_session_job_takes_its_parameters_from_the_session() {
+    let s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    let base = json!({"gamma_bar": 3.0, "delta": 100.0, "integral_window_m": 0.0,
+                      "error_unit_m": 0.001, "compensator": "agc"});
+    let (st, v) = start(
+        &s,
+        &id,
+        json!({"job": "sweep", "step": "delta", "base": base}),
+    )
+    .await;
+    assert_eq!((st, v["field"].as_str()), (422, Some("base")), "{v}");
+    let (st, v) = start(&s, &id, json!({"job": "commission"})).await;
+    assert_eq!((st, v["field"].as_str()), (422, Some("job")), "{v}");
+}

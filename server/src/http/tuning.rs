@@ -38,14 +38,16 @@ use crate::state::AppState;
 use crate::store::NewLogEntry;
 
 /// What to run: `{"job": "<variant>", …fields}` on the wire (see
-/// [`parse_request`] for why it is parsed externally tagged).
+/// [`parse_request`] for why it is parsed externally tagged). On
+/// `POST /tuning/jobs` the body also holds the `scenario`; on a session the
+/// scenario is the session's, its controller the sweep's `base`, and
+/// `commission` is not offered (it would replace the engineer's steps).
 #[derive(Debug, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum JobRequest {
     /// Sweep one step's parameter; `values` default to the step's grid
     /// (step 3: scaled from the steady-state error measured at `base`).
     Sweep {
-        scenario: Value,
         step: Step,
         #[serde(default)]
         values: Option<Vec<f64>>,
@@ -60,13 +62,11 @@ enum JobRequest {
     },
     /// Steps 2–4, verification and robustness (as `hydrotune tune`).
     Commission {
-        scenario: Value,
         #[serde(default)]
         options: CommissionOptions,
     },
     /// The scenario's controller (and the PI benchmark) on perturbed plants.
     Robustness {
-        scenario: Value,
         #[serde(default)]
         options: RobustnessOptions,
         /// Also check the PI benchmark (default true).
@@ -98,39 +98,16 @@ pub async fn create(
     State(state): State<AppState>,
     ApiJson(body): ApiJson<Value>,
 ) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
+    let mut body = body;
+    let doc = body
+        .as_object_mut()
+        .and_then(|o| o.remove("scenario"))
+        .ok_or_else(|| {
+            ApiError::unprocessable("invalid_request", "missing field `scenario`").field("scenario")
+        })?;
     let req: JobRequest = parse_request(body)?;
-    let doc = match &req {
-        JobRequest::Sweep { scenario, .. }
-        | JobRequest::Commission { scenario, .. }
-        | JobRequest::Robustness { scenario, .. } => scenario,
-    };
-    let scenario = validated_for_batch(&state, doc, "scenario")?;
+    let scenario = validated_for_batch(&state, &doc, "scenario")?;
     start(&state, req, scenario, None)
-}
-
-/// What to run on a session's axis with its current parameters.
-#[derive(Debug, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
-enum SessionJobRequest {
-    /// Sweep one step's parameter around the session's current M-STA. Step
-    /// 2 holds δ = 100 and δ_isw = 0 as the guide does (seed 9.2).
-    Sweep {
-        step: Step,
-        #[serde(default)]
-        values: Option<Vec<f64>>,
-        #[serde(default)]
-        targets: Targets,
-        #[serde(default)]
-        criteria: Criteria,
-    },
-    /// The session's controller and the verify step's PI benchmark on
-    /// perturbed plants.
-    Robustness {
-        #[serde(default)]
-        options: RobustnessOptions,
-        #[serde(default = "yes")]
-        benchmark: bool,
-    },
 }
 
 /// Start a sweep or a robustness check on a session (result logged there).
@@ -144,33 +121,30 @@ pub async fn create_for_session(
     Path(id): Path<String>,
     ApiJson(body): ApiJson<Value>,
 ) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
-    let req: SessionJobRequest = parse_request(body)?;
+    let mut req: JobRequest = parse_request(body)?;
     let rec = sessions::get(&state, &id).await?;
     let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
     let current = serde_json::to_value(&scenario.controller).unwrap_or(Value::Null);
-    let req = match req {
-        SessionJobRequest::Sweep {
-            step,
-            values,
-            targets,
-            criteria,
-        } => {
-            let base = session_base(&scenario.controller, step)?;
-            JobRequest::Sweep {
-                scenario: Value::Null,
-                step,
-                values,
-                base: Some(base),
-                targets,
-                criteria,
+    match &mut req {
+        JobRequest::Sweep { step, base, .. } => {
+            if base.is_some() {
+                return Err(ApiError::unprocessable(
+                    "invalid_request",
+                    "a session sweep holds the session's current parameters fixed; change them with PATCH, or use POST /api/v1/tuning/jobs",
+                )
+                .field("base"));
             }
+            *base = Some(session_base(&scenario.controller, *step)?);
         }
-        SessionJobRequest::Robustness { options, benchmark } => JobRequest::Robustness {
-            scenario: Value::Null,
-            options,
-            benchmark,
-        },
-    };
+        JobRequest::Commission { .. } => {
+            return Err(ApiError::unprocessable(
+                "invalid_request",
+                "a session runs the steps one by one; commission a scenario with POST /api/v1/tuning/jobs",
+            )
+            .field("job"));
+        }
+        JobRequest::Robustness { .. } => {}
+    }
     let log = SessionLog {
         session_id: rec.id,
         param_set: rec.param_set,
@@ -494,7 +468,7 @@ mod tests {
     #[test]
     fn a_sweep_job_returns_points_and_a_recommendation() {
         let req: JobRequest = parse_request(json!({
-            "job": "sweep", "scenario": {}, "step": "gamma_bar", "values": [1.0, 2.0, 4.0]
+            "job": "sweep", "step": "gamma_bar", "values": [1.0, 2.0, 4.0]
         }))
         .expect("request parses");
         let progress = Progress::new();
@@ -514,7 +488,7 @@ mod tests {
         let job = Job::new("sweep", None);
         job.progress.cancel();
         let req: JobRequest = parse_request(json!({
-            "job": "sweep", "scenario": {}, "step": "delta", "values": [100.0, 8.0]
+            "job": "sweep", "step": "delta", "values": [100.0, 8.0]
         }))
         .unwrap();
         let out = execute(req, &scenario(), &job.progress);
@@ -527,7 +501,7 @@ mod tests {
     fn sweep_values_are_bounded_and_named() {
         let req = |values: Value| -> JobRequest {
             parse_request(json!({
-                "job": "sweep", "scenario": {}, "step": "gamma_bar", "values": values
+                "job": "sweep", "step": "gamma_bar", "values": values
             }))
             .unwrap()
         };
@@ -578,7 +552,7 @@ mod tests {
                 .unwrap_or_default()
         };
         let sweep = |extra: Value| {
-            let mut v = json!({"job": "sweep", "scenario": {}, "step": "delta"});
+            let mut v = json!({"job": "sweep", "step": "delta"});
             v.as_object_mut()
                 .unwrap()
                 .extend(extra.as_object().unwrap().clone());
@@ -590,8 +564,8 @@ mod tests {
             field(sweep(json!({"targets": {"max_error_m": "x"}}))),
             "targets.max_error_m"
         );
-        assert_eq!(field(json!({"job": "dance", "scenario": {}})), "job");
-        assert_eq!(field(json!({"scenario": {}})), "job");
+        assert_eq!(field(json!({"job": "dance"})), "job");
+        assert_eq!(field(json!({"step": "delta"})), "job");
         assert_eq!(field(json!({"job": 3})), "job");
         assert!(parse_request::<JobRequest>(sweep(json!({}))).is_ok());
     }
