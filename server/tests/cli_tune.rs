@@ -123,3 +123,34 @@ fn invalid_tune_options_exit_2_naming_the_option() {
     assert!(err.contains("overrides.delta"), "{err}");
     assert_eq!(err.trim().lines().count(), 1);
 }
+
+#[test]
+fn robust_sweeps_and_the_safety_factor_reach_the_commissioning() {
+    let report = std::env::temp_dir().join(format!("hydrotune-robust-{}.json", std::process::id()));
+    let out = bin()
+        .args(["tune", "--quiet", "--no-robustness", "--robust-sweeps"])
+        .args(["--safety-factor", "1", "--report"])
+        .arg(&report)
+        .arg(example("axis2_tc1_pi.json"))
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+    assert_eq!(rep["options"]["sweep_plants"], "corners");
+    assert_eq!(rep["options"]["criteria"]["safety_factor"], 1.0);
+    let _ = std::fs::remove_file(report);
+
+    let out = bin()
+        .args(["tune", "--quiet", "--safety-factor", "2"])
+        .arg(example("axis2_tc1_pi.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("safety_factor"), "{err}");
+}

@@ -525,3 +525,73 @@ fn step2_rejects_gains_where_the_error_grows_again() {
     );
     assert_eq!(r.value, 2.0);
 }
+
+#[test]
+fn worst_of_takes_every_figures_worst_run() {
+    let a = pm(1e-3, 2e-3, 1e-5, 0.5, false);
+    let b = pm(2e-3, 1e-3, 3e-5, 0.2, true);
+    let w = PointMetrics::worst_of(&[a, b]).unwrap();
+    assert_eq!(w, pm(2e-3, 2e-3, 3e-5, 0.5, true));
+    assert_eq!(PointMetrics::worst_of(&[a]), Some(a));
+    assert_eq!(PointMetrics::worst_of(&[]), None);
+}
+
+#[test]
+fn corner_sweeps_back_off_from_the_corner_that_chatters_first() {
+    // The constructed loop chatters above γ̄·K_vA/K̂_vA = 8; the "fast and
+    // soft" corner has K_vA +15 %, so judged on the corners the limit must
+    // fall below 8/1.15 and every point can only look worse than nominal.
+    let nominal_opts = CommissionOptions {
+        robustness: None,
+        ..CommissionOptions::default()
+    };
+    let corner_opts = CommissionOptions {
+        sweep_plants: SweepPlants::Corners,
+        ..nominal_opts
+    };
+    let nominal = run_commission(&nominal_opts, &Progress::new());
+    let corners = run_commission(&corner_opts, &Progress::new());
+    let limit = |r: &CommissioningReport| r.steps[0].recommendation.stability_limit.unwrap();
+    assert!(
+        limit(&nominal) > 8.0 / 1.15,
+        "nominal limit {}",
+        limit(&nominal)
+    );
+    assert!(
+        limit(&corners) < 8.0 / 1.15,
+        "corner limit {}",
+        limit(&corners)
+    );
+    assert!(corners.steps[0].chosen < nominal.steps[0].chosen);
+    for (c, n) in corners.steps[0]
+        .sweep
+        .points
+        .iter()
+        .zip(&nominal.steps[0].sweep.points)
+    {
+        let (cm, nm) = (c.outcome.metrics().unwrap(), n.outcome.metrics().unwrap());
+        assert!(
+            cm.max_error_m >= nm.max_error_m
+                && cm.chattering_index_per_s >= nm.chattering_index_per_s
+        );
+    }
+}
+
+#[test]
+fn corner_plants_are_the_nominal_and_the_two_combined_corners() {
+    let p = plant();
+    assert_eq!(SweepPlants::Nominal.plants(&p), vec![p.clone()]);
+    let v = SweepPlants::Corners.plants(&p);
+    assert_eq!(v.len(), 3);
+    assert_eq!(v[0], p);
+    let r = PerturbationRanges::default();
+    let gain = |q: &PlantParams| q.valve.k_va / p.valve.k_va;
+    assert!(
+        (gain(&v[1]) - (1.0 + r.valve_gain)).abs() < 1e-12,
+        "fast and soft"
+    );
+    assert!(
+        (gain(&v[2]) - (1.0 - r.valve_gain)).abs() < 1e-12,
+        "slow and stiff"
+    );
+}

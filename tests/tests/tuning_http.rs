@@ -283,3 +283,37 @@ async fn a_session_job_takes_its_parameters_from_the_session() {
     let (st, v) = start(&s, &id, json!({"job": "commission"})).await;
     assert_eq!((st, v["field"].as_str()), (422, Some("job")), "{v}");
 }
+
+#[tokio::test]
+async fn a_corner_sweep_judges_each_point_by_its_worst_plant() {
+    let s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    let mut results = Vec::new();
+    for plants in ["nominal", "corners"] {
+        let body = json!({"job": "sweep", "step": "gamma_bar", "values": [2.0, 8.0],
+                          "plants": plants, "criteria": {"safety_factor": 1.0}});
+        let (st, job) = start(&s, &id, body).await;
+        assert_eq!(st, 202, "{job}");
+        let done = finished(&s, job["id"].as_str().unwrap()).await;
+        assert_eq!(done["state"], "done", "{done}");
+        assert_eq!(done["result"]["plants"], plants);
+        assert_eq!(done["result"]["criteria"]["safety_factor"], 1.0);
+        results.push(done["result"]["sweep"]["points"].clone());
+    }
+    for i in 0..2 {
+        let max = |k: usize| results[k][i]["outcome"]["max_error_m"].as_f64().unwrap();
+        assert!(
+            max(1) >= max(0),
+            "point {i}: corners {} < nominal {}",
+            max(1),
+            max(0)
+        );
+    }
+    let (st, v) = start(
+        &s,
+        &id,
+        json!({"job": "sweep", "step": "delta", "plants": "everywhere"}),
+    )
+    .await;
+    assert_eq!((st, v["field"].as_str()), (422, Some("plants")), "{v}");
+}

@@ -126,6 +126,7 @@
       HT.tuning.plots = [errPlot, valvePlot];
       const value = rec.value * cfg.scale;
       $("#sweep-reason").innerHTML = `<b>Recommended ${esc(cfg.symbol)} = ${HT.fmt(value, 3)}${cfg.unit ? " " + esc(cfg.unit) : ""}</b>${rec.usable ? "" : " (no grid point is acceptable)"}: ${esc(rec.reason)}`
+        + (result.plants === "corners" ? " <i>(each point judged by its worst of the nominal twin and the two corner plants)</i>" : "")
         + (rec.meets_targets === false ? ' <span class="warning">The targets are not met anywhere on the grid.</span>' : "");
       accept.hidden = false;
       accept.disabled = !rec.usable;
@@ -152,9 +153,16 @@
       const v = Number(accept.dataset.value);
       if (isFinite(v)) await ctx.apply(v);
     });
-    bindJob(sid, "sweep", "Running the program for every grid point…",
-      () => ({ job: "sweep", step: cfg.step, targets: targets() }),
-      (result) => render(result, ""), ctx.onError);
+    const corners = $("#sweep-corners"), safety = $("#sweep-safety");
+    // The corners are the margin: offer the full γ̄ limit when they are on
+    // (the engineer sees the value and may change it).
+    if (corners && safety) corners.addEventListener("change", () => { safety.value = corners.checked ? "1" : "0.5"; });
+    function request() {
+      const body = { job: "sweep", step: cfg.step, targets: targets(), plants: corners && corners.checked ? "corners" : "nominal" };
+      if (safety) body.criteria = { safety_factor: Number(safety.value) };
+      return body;
+    }
+    bindJob(sid, "sweep", "Running the program for every grid point…", request, (result) => render(result, ""), ctx.onError);
 
     const last = await lastLogged(sid, "tuning_sweep", (d) => d.sweep && d.sweep.step === cfg.step);
     if (last) {
@@ -163,6 +171,8 @@
       const t = last.data.targets || {};
       if (t.max_error_m) $("#target-max-error").value = HT.fmt(t.max_error_m * 1e3, 3);
       if (t.max_steady_state_error_m) $("#target-ss-error").value = HT.fmt(t.max_steady_state_error_m * 1e3, 3);
+      if (corners) corners.checked = last.data.plants === "corners";
+      if (safety && last.data.criteria) safety.value = String(last.data.criteria.safety_factor);
     }
     return { shown: () => shown };
   }

@@ -14,8 +14,8 @@ use std::time::Duration;
 use clap::Args;
 use sim_core::control::ControllerConfig;
 use sim_core::tuning::{
-    CommissionOptions, CommissioningReport, Progress, RobustnessOptions, SweepError, benchmark_for,
-    commission_scenario,
+    CommissionOptions, CommissioningReport, Progress, RobustnessOptions, SweepError, SweepPlants,
+    benchmark_for, commission_scenario,
 };
 use sim_core::{RunOptions, Scenario, SimError};
 use web::sheet::{self, Context, Format, LogEntry, Sheet};
@@ -50,6 +50,16 @@ pub struct TuneArgs {
     /// Skip the robustness check.
     #[arg(long)]
     pub no_robustness: bool,
+    /// Judge every sweep point by its worst of the nominal plant and the two
+    /// combined corners ("fast and soft", "slow and stiff"), not the nominal
+    /// plant alone.
+    #[arg(long)]
+    pub robust_sweeps: bool,
+    /// Step 2: recommend this fraction of the γ̄ at which chatter or a limit
+    /// cycle sets in (default 0.5; with --robust-sweeps the corners are the
+    /// margin and 1 is reasonable).
+    #[arg(long, value_name = "F")]
+    pub safety_factor: Option<f64>,
     /// Sheet format on stdout: json (default), csv, html, st.
     #[arg(long, default_value = "json")]
     pub format: String,
@@ -115,6 +125,12 @@ fn options(a: &TuneArgs) -> CommissionOptions {
     o.overrides.gamma_bar = a.gamma_bar;
     o.overrides.integral_window_m = a.integral_window_mm.map(|v| v * 1e-3);
     o.overrides.delta = a.delta;
+    if a.robust_sweeps {
+        o.sweep_plants = SweepPlants::Corners;
+    }
+    if let Some(f) = a.safety_factor {
+        o.criteria.safety_factor = f;
+    }
     o.robustness = (!a.no_robustness).then_some(RobustnessOptions {
         samples: a.samples,
         seed: a.seed,

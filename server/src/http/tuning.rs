@@ -24,9 +24,9 @@ use serde_json::{Value, json};
 use sim_core::Scenario;
 use sim_core::control::ControllerConfig;
 use sim_core::tuning::{
-    CommissionOptions, Criteria, GridSpec, MstaParams, Progress, RobustnessOptions, ScenarioEval,
-    Step, SweepError, Targets, benchmark_for, commission_scenario, delta_grid, gamma_bar_grid,
-    recommend, robustness_check, sweep, window_grid,
+    CommissionOptions, Criteria, GridSpec, MstaParams, PointMetrics, Progress, RobustnessOptions,
+    ScenarioEval, Step, SweepError, SweepPlants, Targets, benchmark_for, commission_scenario,
+    delta_grid, gamma_bar_grid, recommend, robustness_check, sweep, window_grid, worst_over,
 };
 
 use super::error::{ApiError, ErrorBody};
@@ -59,6 +59,10 @@ enum JobRequest {
         targets: Targets,
         #[serde(default)]
         criteria: Criteria,
+        /// `nominal` (default) or `corners`: judge each point by its worst
+        /// of the nominal plant and the two combined corners.
+        #[serde(default)]
+        plants: SweepPlants,
     },
     /// Steps 2–4, verification and robustness (as `hydrotune tune`).
     Commission {
@@ -372,8 +376,19 @@ fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<
             base,
             targets,
             criteria,
-            ..
-        } => run_sweep(scenario, step, values, base, &targets, &criteria, progress),
+            plants,
+        } => run_sweep(
+            scenario,
+            SweepJob {
+                step,
+                values,
+                base,
+                targets,
+                criteria,
+                plants,
+            },
+            progress,
+        ),
         JobRequest::Commission { options, .. } => {
             let bench = benchmark_for(scenario);
             let r = commission_scenario(
@@ -407,30 +422,37 @@ fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<
     }
 }
 
-fn run_sweep(
-    scenario: &Scenario,
+/// The fields of a sweep request.
+struct SweepJob {
     step: Step,
     values: Option<Vec<f64>>,
     base: Option<MstaParams>,
-    targets: &Targets,
-    criteria: &Criteria,
-    progress: &Progress,
-) -> Result<Value, String> {
+    targets: Targets,
+    criteria: Criteria,
+    plants: SweepPlants,
+}
+
+fn run_sweep(scenario: &Scenario, job: SweepJob, progress: &Progress) -> Result<Value, String> {
     let ev = ScenarioEval::new(scenario);
-    let eval = |c: &ControllerConfig| ev.run_nominal(c);
-    let base = base
+    let plants = job.plants.plants(&scenario.plant);
+    let on_plants = |p: &sim_core::PlantParams, c: &ControllerConfig| ev.run(p, c);
+    let eval = |c: &ControllerConfig| worst_over(&plants, c, &on_plants);
+    let base = job
+        .base
         .or_else(|| MstaParams::from_config(&scenario.controller))
         .unwrap_or(MstaParams::step2_start(1.0, 1e-3, Default::default()));
-    let values = match values {
+    let values = match job.values {
         Some(v) => v,
-        None => default_values(step, &base, scenario, &ev, progress)?,
+        None => default_values(job.step, &base, scenario, &eval, progress)?,
     };
-    let s = sweep(step, &base, &values, &eval, progress).map_err(sweep_error)?;
-    let rec = recommend(&s, targets, criteria);
+    let s = sweep(job.step, &base, &values, &eval, progress).map_err(sweep_error)?;
+    let rec = recommend(&s, &job.targets, &job.criteria);
     Ok(json!({
         "sweep": to_value(&s)?,
         "recommendation": to_value(&rec)?,
-        "targets": to_value(targets)?,
+        "targets": to_value(&job.targets)?,
+        "criteria": to_value(&job.criteria)?,
+        "plants": job.plants,
     }))
 }
 
@@ -438,7 +460,7 @@ fn default_values(
     step: Step,
     base: &MstaParams,
     scenario: &Scenario,
-    ev: &ScenarioEval,
+    eval: &dyn Fn(&ControllerConfig) -> Result<PointMetrics, String>,
     progress: &Progress,
 ) -> Result<Vec<f64>, String> {
     match step {
@@ -446,9 +468,7 @@ fn default_values(
         Step::Delta => delta_grid(&GridSpec::DELTA).map_err(|e| e.to_string()),
         Step::IntegralWindow => {
             progress.add_total(1);
-            let m = ev
-                .run_nominal(&base.with(Step::IntegralWindow, 0.0).to_config())
-                .map_err(|e| e.to_string())?;
+            let m = eval(&base.with(Step::IntegralWindow, 0.0).to_config())?;
             progress.tick();
             let floor = scenario.plant.sensors.position_resolution_m;
             Ok(window_grid(m.steady_state_error_m, floor))

@@ -9,7 +9,9 @@ use super::grid::{GridSpec, delta_grid, gamma_bar_grid, window_grid};
 use super::metrics::{Outcome, PointMetrics};
 use super::progress::Progress;
 use super::recommend::{Criteria, Recommendation, Targets, recommend};
-use super::robust::{RobustnessOptions, RobustnessReport, robustness_check_inner};
+use super::robust::{
+    RobustnessOptions, RobustnessReport, SweepPlants, robustness_check_inner, worst_over,
+};
 use super::sweep::{MstaParams, Step, SweepError, SweepResult, sweep_inner};
 use crate::control::{Compensator, ControllerConfig, DriveModel};
 use crate::error::ScenarioError;
@@ -52,6 +54,9 @@ pub struct CommissionOptions {
     pub error_unit_m: f64,
     pub compensator: Compensator,
     pub overrides: Overrides,
+    /// The plants the sweeps judge each point on (nominal, or the worst of
+    /// nominal and the combined corners). Verification stays nominal.
+    pub sweep_plants: SweepPlants,
     /// `None` skips the robustness check.
     pub robustness: Option<RobustnessOptions>,
 }
@@ -67,6 +72,7 @@ impl Default for CommissionOptions {
             error_unit_m: 1e-3,
             compensator: Compensator::Agc,
             overrides: Overrides::default(),
+            sweep_plants: SweepPlants::Nominal,
             robustness: Some(RobustnessOptions::default()),
         }
     }
@@ -164,11 +170,20 @@ where
     let robust_runs = opts.robustness.map_or(0, |r| r.runs(n_ctrl));
     progress.add_total(opts.sweep_runs() + n_ctrl + robust_runs);
     let on_nominal = |c: &ControllerConfig| eval(nominal, c);
+    let plants = opts.sweep_plants.plants(nominal);
+    let on_sweep_plants = |c: &ControllerConfig| worst_over(&plants, c, eval);
 
     let start =
         MstaParams::step2_start(opts.gamma_bar_grid.min, opts.error_unit_m, opts.compensator);
     let gammas = gamma_bar_grid(&opts.gamma_bar_grid)?;
-    let s2 = run_step(Step::GammaBar, &start, &gammas, opts, &on_nominal, progress)?;
+    let s2 = run_step(
+        Step::GammaBar,
+        &start,
+        &gammas,
+        opts,
+        &on_sweep_plants,
+        progress,
+    )?;
     let p2 = start.with(Step::GammaBar, s2.chosen);
 
     let band = step_band(&s2);
@@ -178,13 +193,13 @@ where
         &p2,
         &windows,
         opts,
-        &on_nominal,
+        &on_sweep_plants,
         progress,
     )?;
     let p3 = p2.with(Step::IntegralWindow, s3.chosen);
 
     let deltas = delta_grid(&opts.delta_grid)?;
-    let s4 = run_step(Step::Delta, &p3, &deltas, opts, &on_nominal, progress)?;
+    let s4 = run_step(Step::Delta, &p3, &deltas, opts, &on_sweep_plants, progress)?;
     let final_params = p3.with(Step::Delta, s4.chosen);
 
     let msta = verify(&final_params.to_config(), &on_nominal, progress)?;

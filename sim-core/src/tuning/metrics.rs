@@ -36,6 +36,22 @@ impl PointMetrics {
     }
 }
 
+impl PointMetrics {
+    /// The worst of several runs of one setting (largest errors, chattering
+    /// and saturation; a limit cycle in any run counts). `None` if empty.
+    pub fn worst_of(runs: &[PointMetrics]) -> Option<Self> {
+        let (first, rest) = runs.split_first()?;
+        Some(rest.iter().fold(*first, |w, m| Self {
+            rms_error_m: w.rms_error_m.max(m.rms_error_m),
+            max_error_m: w.max_error_m.max(m.max_error_m),
+            steady_state_error_m: w.steady_state_error_m.max(m.steady_state_error_m),
+            chattering_index_per_s: w.chattering_index_per_s.max(m.chattering_index_per_s),
+            limit_cycle_detected: w.limit_cycle_detected || m.limit_cycle_detected,
+            saturation_share: w.saturation_share.max(m.saturation_share),
+        }))
+    }
+}
+
 /// Result of one run of a sweep or a robustness case.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]

@@ -28,8 +28,8 @@ pub use progress::{Cancelled, Progress, ProgressSnapshot};
 pub use recommend::{Criteria, PointVerdict, Recommendation, Targets, recommend};
 pub use robust::{
     CaseResult, ControllerRobustness, Distribution, PerturbationRanges, PlantCase,
-    RobustnessOptions, RobustnessReport, Worst, corner_cases, monte_carlo_case, plant_cases,
-    robustness_check,
+    RobustnessOptions, RobustnessReport, SweepPlants, Worst, combined_corners, corner_cases,
+    monte_carlo_case, plant_cases, robustness_check, worst_over,
 };
 pub use scenario_eval::{Benchmark, ScenarioEval, benchmark_for, commission_scenario};
 pub use sweep::{MstaParams, Step, SweepError, SweepPoint, SweepResult, sweep};

@@ -201,27 +201,78 @@ pub fn corner_cases(r: &PerturbationRanges, seed: u64) -> Vec<PlantCase> {
     let mut c = PlantCase::named("sensor noise");
     c.noise_seed = Some(seed);
     v.push(c);
-    v.push(PlantCase {
-        name: "combined: fast and soft".into(),
-        supply_pressure: 1.0 + r.supply_pressure,
-        mass: 1.0 + r.mass,
-        bulk_modulus: 1.0 - r.bulk_modulus,
-        air_fraction: r.air_factor,
-        friction: 1.0 - r.friction,
-        valve_gain: 1.0 + r.valve_gain,
-        noise_seed: Some(seed),
-    });
-    v.push(PlantCase {
-        name: "combined: slow and stiff".into(),
-        supply_pressure: 1.0 - r.supply_pressure,
-        mass: 1.0 - r.mass,
-        bulk_modulus: 1.0 + r.bulk_modulus,
-        air_fraction: 1.0 / r.air_factor,
-        friction: 1.0 + r.friction,
-        valve_gain: 1.0 - r.valve_gain,
-        noise_seed: Some(seed),
-    });
+    v.extend(combined_corners(r, seed));
     v
+}
+
+/// The two combined corners of [`corner_cases`]: "fast and soft" and
+/// "slow and stiff" (with sensor noise).
+pub fn combined_corners(r: &PerturbationRanges, seed: u64) -> [PlantCase; 2] {
+    [
+        PlantCase {
+            name: "combined: fast and soft".into(),
+            supply_pressure: 1.0 + r.supply_pressure,
+            mass: 1.0 + r.mass,
+            bulk_modulus: 1.0 - r.bulk_modulus,
+            air_fraction: r.air_factor,
+            friction: 1.0 - r.friction,
+            valve_gain: 1.0 + r.valve_gain,
+            noise_seed: Some(seed),
+        },
+        PlantCase {
+            name: "combined: slow and stiff".into(),
+            supply_pressure: 1.0 - r.supply_pressure,
+            mass: 1.0 - r.mass,
+            bulk_modulus: 1.0 + r.bulk_modulus,
+            air_fraction: 1.0 / r.air_factor,
+            friction: 1.0 + r.friction,
+            valve_gain: 1.0 - r.valve_gain,
+            noise_seed: Some(seed),
+        },
+    ]
+}
+
+/// Which plants a sweep judges each grid point on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SweepPlants {
+    /// The nominal twin only (the seed's guide, on the data-sheet plant).
+    #[default]
+    Nominal,
+    /// The worst of the nominal plant and the two combined corners of the
+    /// default ranges (seed 1): a point is only as good as its worst plant,
+    /// so the recommendation keeps its margin when the real axis differs.
+    Corners,
+}
+
+impl SweepPlants {
+    /// The true plants to run each grid point on, nominal first.
+    pub fn plants(self, nominal: &PlantParams) -> Vec<PlantParams> {
+        let mut v = vec![nominal.clone()];
+        if self == Self::Corners {
+            let r = PerturbationRanges::default();
+            v.extend(combined_corners(&r, 1).iter().map(|c| c.apply(nominal, &r)));
+        }
+        v
+    }
+}
+
+/// Evaluate a setting on every plant and keep the worst figures (a failed
+/// run fails the setting). `eval` as for [`robustness_check`].
+pub fn worst_over<F, E>(
+    plants: &[PlantParams],
+    c: &ControllerConfig,
+    eval: &F,
+) -> Result<PointMetrics, String>
+where
+    F: Fn(&PlantParams, &ControllerConfig) -> Result<PointMetrics, E>,
+    E: std::fmt::Display,
+{
+    let runs = plants
+        .iter()
+        .map(|p| eval(p, c).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    PointMetrics::worst_of(&runs).ok_or_else(|| "no plant to run".to_string())
 }
 
 /// SplitMix64 step: decorrelates the per-sample seeds derived from one seed.
