@@ -300,13 +300,18 @@ async fn a_corner_sweep_judges_each_point_by_its_worst_plant() {
         assert_eq!(done["result"]["criteria"]["safety_factor"], 1.0);
         results.push(done["result"]["sweep"]["points"].clone());
     }
-    for i in 0..2 {
-        let max = |k: usize| results[k][i]["outcome"]["max_error_m"].as_f64().unwrap();
+    let max = |p: &Value| p["outcome"]["max_error_m"].as_f64().unwrap();
+    let (nominal, corners) = (
+        results[0].as_array().unwrap(),
+        results[1].as_array().unwrap(),
+    );
+    for (n, c) in nominal.iter().zip(corners) {
         assert!(
-            max(1) >= max(0),
-            "point {i}: corners {} < nominal {}",
-            max(1),
-            max(0)
+            max(c) >= max(n),
+            "corners {} < nominal {} at {}",
+            max(c),
+            max(n),
+            n["value"]
         );
     }
     let (st, v) = start(
