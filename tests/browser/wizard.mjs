@@ -74,6 +74,19 @@ async function waitCycleOfCurrentSet(timeout) {
   return { rms: Number(await text("#m-rms")), max: Number(await text("#m-max")), paramSet: s.param_set };
 }
 
+/** Run the step's sweep and check its table, chart marker and reason. */
+async function runSweep(points, symbol) {
+  await page.click("#run-sweep");
+  await page.waitForFunction(() => document.body.dataset.sweep === "shown" || !document.querySelector("#page-error").hidden, null, { timeout: 180000 });
+  const rows = await page.locator("#sweep-table tbody tr").count();
+  const reason = await text("#sweep-reason");
+  const marked = await page.evaluate(() => (window.HT.tuning.plots || []).map((u) => u.data[u.data.length - 1].filter((v) => v != null).length));
+  check(`the ${symbol} sweep shows its ${points} points with the recommendation`, rows === points && reason.includes(`Recommended ${symbol}`) && marked.length === 2,
+    `${rows} points, marked ${JSON.stringify(marked)}; ${reason.slice(0, 160)}`);
+  // Reset the marker so the next step's check cannot see this one.
+  await page.evaluate(() => { delete document.body.dataset.sweep; });
+}
+
 async function next(expectStep) {
   await page.click("#next-step");
   await page.waitForURL(new RegExp(`/wizard/[^/]+/${expectStep}$`), { timeout: 30000 });
@@ -225,6 +238,7 @@ async function run() {
   // ---- step 3 ----
   await next("step3");
   await waitCycleOfCurrentSet();
+  await runSweep(9, "δ_isw");
   const ss = await text("#ss-reference");
   await page.click("#window-from-ss");
   if (!(Number(await page.inputValue("#window-mm")) > 0)) await page.fill("#window-mm", "0.2");
@@ -234,6 +248,7 @@ async function run() {
 
   // ---- step 4 ----
   await next("step4");
+  await runSweep(16, "δ");
   await page.fill("#delta", "8");
   const d = await applyAndWaitCycle("#apply-delta");
   check("step 4 applies δ = 8", d.rms > 0, `RMS ${d.rms} mm, max ${d.max} mm`);
