@@ -272,6 +272,8 @@ async function run() {
   check("the robustness check compares M-STA and PI on perturbed plants", robHead.includes("M-STA") && robHead.includes("PI benchmark") && /Worst max error/.test(robBody) && /fast and soft|slow and stiff|supply|mass|friction|valve|bulk|air|noise/.test(robBody),
     robBody.slice(0, 300));
   check("the check is of the current parameters", await page.locator("#robustness-stale").isHidden());
+  const spread = await text("#robustness-spread");
+  check("the spread of the worst plant against nominal is stated", /M-STA \+ AGC [0-9.]+× the nominal max error, PI benchmark [0-9.]+×/.test(spread), spread);
   await shot("07-verify");
 
   // ---- export ----

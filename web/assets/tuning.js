@@ -203,11 +203,23 @@
       row("Monte Carlo max error: median / 90 % / max", (c) => dist(c.max_error_m), "mm"),
       row("Unstable or limit-cycling", (c) => ((c.unstable_cases || []).length ? esc(c.unstable_cases.join(", ")) : "none"), ""),
     ].join("");
+    $("#robustness-spread").textContent = spread(cs);
     const o = report.options || {}, g = o.ranges || {};
     $("#robustness-note").textContent = `${note ? note + " " : ""}Corners and ${o.samples} seeded Monte Carlo plants (seed ${o.seed}): supply ±${HT.fmt(g.supply_pressure * 100, 3)} %, mass ±${HT.fmt(g.mass * 100, 3)} %, bulk modulus ±${HT.fmt(g.bulk_modulus * 100, 3)} %, air ×/÷${HT.fmt(g.air_factor, 3)}, friction ±${HT.fmt(g.friction * 100, 3)} %, true K_vA vs data sheet ±${HT.fmt(g.valve_gain * 100, 3)} %, sensor noise.`;
     const stale = current && report.controller && !sameTuning(report.controller, current);
     $("#robustness-stale").hidden = !stale;
     document.body.dataset.robustness = "shown";
+  }
+
+  /** "Worst plant: 31× the nominal max error (PI benchmark: 4.2×)." */
+  function spread(cs) {
+    const ratio = (c) => {
+      const n = nominal(c), w = c.worst_max_error;
+      return n && w && n.max_error_m > 0 ? w.value_m / n.max_error_m : null;
+    };
+    const parts = cs.map((c) => [LABELS[c.label] || c.label, ratio(c)]).filter((p) => p[1] != null);
+    if (!parts.length) return "";
+    return "Worst plant against the nominal plant: " + parts.map(([l, r]) => `${l} ${HT.fmt(r, 2)}× the nominal max error`).join(", ") + ".";
   }
 
   /** Same controller kind and the same value for every number both name. */
