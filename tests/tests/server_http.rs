@@ -52,6 +52,10 @@ async fn health_openapi_docs_and_headers() {
         "/api/v1/sessions",
         "/api/v1/sessions/{id}",
         "/api/v1/sessions/{id}/stream",
+        "/api/v1/sessions/{id}/sheet",
+        "/api/v1/sessions/{id}/tuning/jobs",
+        "/api/v1/tuning/jobs",
+        "/api/v1/tuning/jobs/{id}",
         "/api/v1/simulate",
     ] {
         assert!(api["paths"].get(p).is_some(), "OpenAPI lacks {p}");

@@ -190,10 +190,13 @@ impl SessionLog {
         if let Some(o) = data.as_object_mut() {
             o.insert("controller".into(), self.controller.clone());
         }
-        match kind {
-            "sweep" => NewLogEntry::new("tuning_sweep", data),
-            _ => NewLogEntry::new("robustness", data),
-        }
+        // Sessions run only sweeps and robustness checks (commission is refused).
+        let log_kind = match kind {
+            "sweep" => "tuning_sweep",
+            "robustness" => "robustness",
+            _ => "tuning_job",
+        };
+        NewLogEntry::new(log_kind, data)
     }
 }
 
