@@ -15,12 +15,12 @@ fn example(name: &str) -> PathBuf {
         .join(name)
 }
 
-#[test]
-fn tune_prints_the_sheet_with_the_recommended_parameters() {
-    let report = std::env::temp_dir().join(format!("hydrotune-tune-{}.json", std::process::id()));
+/// `hydrotune tune --quiet ARGS examples/axis2_tc1_pi.json`, which must
+/// succeed; the JSON sheet it prints.
+fn tune_axis2(args: &[&str]) -> serde_json::Value {
     let out = bin()
-        .args(["tune", "--no-robustness", "--quiet", "--report"])
-        .arg(&report)
+        .args(["tune", "--quiet"])
+        .args(args)
         .arg(example("axis2_tc1_pi.json"))
         .output()
         .expect("runs");
@@ -29,7 +29,13 @@ fn tune_prints_the_sheet_with_the_recommended_parameters() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let sheet: serde_json::Value = serde_json::from_slice(&out.stdout).expect("sheet JSON");
+    serde_json::from_slice(&out.stdout).expect("sheet JSON")
+}
+
+#[test]
+fn tune_prints_the_sheet_with_the_recommended_parameters() {
+    let report = std::env::temp_dir().join(format!("hydrotune-tune-{}.json", std::process::id()));
+    let sheet = tune_axis2(&["--no-robustness", "--report", report.to_str().unwrap()]);
     assert_eq!(sheet["schema"], "hydrotune.sheet/1");
     assert_eq!(sheet["controller_kind"], "msta");
     let rep: serde_json::Value =
@@ -75,17 +81,7 @@ fn tune_prints_the_sheet_with_the_recommended_parameters() {
 
 #[test]
 fn tune_puts_the_robustness_check_and_overrides_on_the_sheet() {
-    let out = bin()
-        .args(["tune", "--quiet", "--samples", "2", "--gamma-bar", "3"])
-        .arg(example("axis2_tc1_pi.json"))
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let sheet: serde_json::Value = serde_json::from_slice(&out.stdout).expect("sheet JSON");
+    let sheet = tune_axis2(&["--samples", "2", "--gamma-bar", "3"]);
     let step2 = &sheet["choices"][0];
     assert_eq!(
         (step2["exported"].as_f64(), &step2["accepted"]),
@@ -127,18 +123,14 @@ fn invalid_tune_options_exit_2_naming_the_option() {
 #[test]
 fn robust_sweeps_and_the_safety_factor_reach_the_commissioning() {
     let report = std::env::temp_dir().join(format!("hydrotune-robust-{}.json", std::process::id()));
-    let out = bin()
-        .args(["tune", "--quiet", "--no-robustness", "--robust-sweeps"])
-        .args(["--safety-factor", "1", "--report"])
-        .arg(&report)
-        .arg(example("axis2_tc1_pi.json"))
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    tune_axis2(&[
+        "--no-robustness",
+        "--robust-sweeps",
+        "--safety-factor",
+        "1",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
     assert_eq!(rep["options"]["sweep_plants"], "corners");

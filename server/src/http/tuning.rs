@@ -45,25 +45,8 @@ use crate::store::NewLogEntry;
 #[derive(Debug, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum JobRequest {
-    /// Sweep one step's parameter; `values` default to the step's grid
-    /// (step 3: scaled from the steady-state error measured at `base`).
-    Sweep {
-        step: Step,
-        #[serde(default)]
-        values: Option<Vec<f64>>,
-        /// Held-fixed parameters; default: the scenario's msta controller,
-        /// else γ̄ = 1, δ = 100, δ_isw = 0.
-        #[serde(default)]
-        base: Option<MstaParams>,
-        #[serde(default)]
-        targets: Targets,
-        #[serde(default)]
-        criteria: Criteria,
-        /// `nominal` (default) or `corners`: judge each point by its worst
-        /// of the nominal plant and the two combined corners.
-        #[serde(default)]
-        plants: SweepPlants,
-    },
+    /// Sweep one step's parameter ([`SweepJob`]).
+    Sweep(SweepJob),
     /// Steps 2–4, verification and robustness (as `hydrotune tune`).
     Commission {
         #[serde(default)]
@@ -86,7 +69,7 @@ fn yes() -> bool {
 impl JobRequest {
     fn kind(&self) -> &'static str {
         match self {
-            Self::Sweep { .. } => "sweep",
+            Self::Sweep(_) => "sweep",
             Self::Commission { .. } => "commission",
             Self::Robustness { .. } => "robustness",
         }
@@ -130,7 +113,7 @@ pub async fn create_for_session(
     let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
     let current = serde_json::to_value(&scenario.controller).unwrap_or(Value::Null);
     match &mut req {
-        JobRequest::Sweep { step, base, .. } => {
+        JobRequest::Sweep(SweepJob { step, base, .. }) => {
             if base.is_some() {
                 return Err(ApiError::unprocessable(
                     "invalid_request",
@@ -279,13 +262,13 @@ fn start(
 /// Option errors are reported before the job starts (422 naming the field).
 fn precheck(req: &JobRequest) -> Result<(), ApiError> {
     let r = match req {
-        JobRequest::Sweep {
+        JobRequest::Sweep(SweepJob {
             criteria,
             values,
             step,
             base,
             ..
-        } => criteria
+        }) => criteria
             .validate("criteria")
             .and_then(|()| check_base(base.as_ref()))
             .and_then(|()| check_values(*step, values.as_deref())),
@@ -373,25 +356,7 @@ fn sweep_error(e: SweepError) -> String {
 
 fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<Value, String> {
     match req {
-        JobRequest::Sweep {
-            step,
-            values,
-            base,
-            targets,
-            criteria,
-            plants,
-        } => run_sweep(
-            scenario,
-            SweepJob {
-                step,
-                values,
-                base,
-                targets,
-                criteria,
-                plants,
-            },
-            progress,
-        ),
+        JobRequest::Sweep(job) => run_sweep(scenario, job, progress),
         JobRequest::Commission { options, .. } => {
             let bench = benchmark_for(scenario);
             let r = commission_scenario(
@@ -425,13 +390,25 @@ fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<
     }
 }
 
-/// The fields of a sweep request.
+/// A sweep request; `values` default to the step's grid (step 3: scaled
+/// from the steady-state error measured at `base` with δ_isw = 0).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct SweepJob {
     step: Step,
+    #[serde(default)]
     values: Option<Vec<f64>>,
+    /// Held-fixed parameters; default: the scenario's msta controller,
+    /// else γ̄ = 1, δ = 100, δ_isw = 0.
+    #[serde(default)]
     base: Option<MstaParams>,
+    #[serde(default)]
     targets: Targets,
+    #[serde(default)]
     criteria: Criteria,
+    /// `nominal` (default) or `corners`: judge each point by its worst of
+    /// the nominal plant and the two combined corners.
+    #[serde(default)]
     plants: SweepPlants,
 }
 
