@@ -285,97 +285,89 @@ fn validate_sources(e: &ValveEntry, known: &KnownSources) -> Result<(), CatalogE
 
 /// (field name, source, estimated, note) of every sourced value.
 pub fn sourced_fields(e: &ValveEntry) -> Vec<(String, String, bool, Option<String>)> {
-    let mut out = Vec::new();
-    let mut push = |name: &str, s: (&str, bool, Option<&String>)| {
-        out.push((name.to_string(), s.0.to_string(), s.1, s.2.cloned()));
-    };
-    push("type_code", meta(&e.type_code));
-    push("size", meta(&e.size));
-    push("rated_flow_l_min", meta(&e.rated_flow_l_min));
-    push("rated_dp_bar", meta(&e.rated_dp_bar));
-    push("rated_dp_basis", meta(&e.rated_dp_basis));
-    push("spool_symbol", meta(&e.spool_symbol));
-    push("sigma", meta(&e.sigma));
-    push("lap", meta(&e.lap));
-    push("overlap_percent", meta(&e.overlap_percent));
-    push("characteristic", meta(&e.characteristic));
-    push("pilot", meta(&e.pilot));
-    push("spool_feedback", meta(&e.spool_feedback));
-    optional_fields(e, &mut push);
-    out
+    let required = [
+        ("type_code", meta(&e.type_code)),
+        ("size", meta(&e.size)),
+        ("rated_flow_l_min", meta(&e.rated_flow_l_min)),
+        ("rated_dp_bar", meta(&e.rated_dp_bar)),
+        ("rated_dp_basis", meta(&e.rated_dp_basis)),
+        ("spool_symbol", meta(&e.spool_symbol)),
+        ("sigma", meta(&e.sigma)),
+        ("lap", meta(&e.lap)),
+        ("overlap_percent", meta(&e.overlap_percent)),
+        ("characteristic", meta(&e.characteristic)),
+        ("pilot", meta(&e.pilot)),
+        ("spool_feedback", meta(&e.spool_feedback)),
+    ];
+    required
+        .into_iter()
+        .map(|(name, m)| (name, Some(m)))
+        .chain(optional_fields(e))
+        .filter_map(|(name, m)| {
+            m.map(|(source, estimated, note)| {
+                (
+                    name.to_string(),
+                    source.to_string(),
+                    estimated,
+                    note.cloned(),
+                )
+            })
+        })
+        .collect()
 }
 
-type Push<'a> = dyn FnMut(&str, (&str, bool, Option<&String>)) + 'a;
+/// (source, estimated, note) of one sourced value.
+type Meta<'a> = (&'a str, bool, Option<&'a String>);
 
-fn optional_fields(e: &ValveEntry, push: &mut Push<'_>) {
-    let opt = |push: &mut Push<'_>, name: &str, m: Option<(&str, bool, Option<&String>)>| {
-        if let Some(m) = m {
-            push(name, m);
-        }
-    };
-    opt(push, "mounting", e.mounting.as_ref().map(meta));
-    opt(push, "series", e.series.as_ref().map(meta));
-    opt(push, "max_flow_l_min", e.max_flow_l_min.as_ref().map(meta));
-    opt(
-        push,
-        "max_pressure_bar",
-        e.max_pressure_bar.as_ref().map(meta),
-    );
-    opt(push, "knee", e.knee.as_ref().map(meta));
-    opt(push, "flow_table", e.flow_table.as_ref().map(meta));
-    opt(
-        push,
-        "step_response_ms",
-        e.step_response_ms.as_ref().map(meta),
-    );
-    opt(
-        push,
-        "hysteresis_percent",
-        e.hysteresis_percent.as_ref().map(meta),
-    );
-    opt(
-        push,
-        "threshold_percent",
-        e.threshold_percent.as_ref().map(meta),
-    );
-    opt(
-        push,
-        "command_interface",
-        e.command_interface.as_ref().map(meta),
-    );
-    if let Some(fr) = &e.frequency_response {
-        opt(
-            push,
+/// The optional sourced values, `None` where the entry has none.
+fn optional_fields(e: &ValveEntry) -> [(&'static str, Option<Meta<'_>>); 17] {
+    let fr = e.frequency_response.as_ref();
+    let md = e.model_dynamics.as_ref();
+    [
+        ("mounting", e.mounting.as_ref().map(meta)),
+        ("series", e.series.as_ref().map(meta)),
+        ("max_flow_l_min", e.max_flow_l_min.as_ref().map(meta)),
+        ("max_pressure_bar", e.max_pressure_bar.as_ref().map(meta)),
+        ("knee", e.knee.as_ref().map(meta)),
+        ("flow_table", e.flow_table.as_ref().map(meta)),
+        ("step_response_ms", e.step_response_ms.as_ref().map(meta)),
+        (
+            "hysteresis_percent",
+            e.hysteresis_percent.as_ref().map(meta),
+        ),
+        ("threshold_percent", e.threshold_percent.as_ref().map(meta)),
+        ("command_interface", e.command_interface.as_ref().map(meta)),
+        (
             "frequency_response.phase_90_hz",
-            fr.phase_90_hz.as_ref().map(meta),
-        );
-        opt(
-            push,
+            fr.and_then(|f| f.phase_90_hz.as_ref()).map(meta),
+        ),
+        (
             "frequency_response.amplitude_3db_hz",
-            fr.amplitude_3db_hz.as_ref().map(meta),
-        );
-    }
-    if let Some(m) = &e.model_dynamics {
-        opt(
-            push,
+            fr.and_then(|f| f.amplitude_3db_hz.as_ref()).map(meta),
+        ),
+        (
             "model_dynamics.omega1_rad_s",
-            m.omega1_rad_s.as_ref().map(meta),
-        );
-        opt(
-            push,
+            md.and_then(|m| m.omega1_rad_s.as_ref()).map(meta),
+        ),
+        (
             "model_dynamics.omega2_rad_s",
-            m.omega2_rad_s.as_ref().map(meta),
-        );
-        opt(push, "model_dynamics.zeta", m.zeta.as_ref().map(meta));
-        opt(
-            push,
+            md.and_then(|m| m.omega2_rad_s.as_ref()).map(meta),
+        ),
+        (
+            "model_dynamics.zeta",
+            md.and_then(|m| m.zeta.as_ref()).map(meta),
+        ),
+        (
             "model_dynamics.slew_per_s",
-            m.slew_per_s.as_ref().map(meta),
-        );
-        opt(push, "model_dynamics.delay_s", m.delay_s.as_ref().map(meta));
-    }
+            md.and_then(|m| m.slew_per_s.as_ref()).map(meta),
+        ),
+        (
+            "model_dynamics.delay_s",
+            md.and_then(|m| m.delay_s.as_ref()).map(meta),
+        ),
+    ]
 }
 
-fn meta<T>(s: &Sourced<T>) -> (&str, bool, Option<&String>) {
+fn meta<T>(s: &Sourced<T>) -> Meta<'_> {
     (s.source.as_str(), s.estimated, s.note.as_ref())
 }
