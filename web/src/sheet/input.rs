@@ -85,33 +85,25 @@ pub fn sheet_input(
 }
 
 fn tuning(c: &ControllerConfig, control_period_s: f64) -> Result<MstaTuning, SheetError> {
-    match *c {
-        ControllerConfig::Msta {
-            gamma_bar,
-            delta,
-            integral_window_m,
-            error_unit_m,
-            compensator,
-        } => {
-            if compensator != sim_core::control::Compensator::Agc {
-                return Err(invalid(
-                    "controller.compensator",
-                    "the exported function block implements \"agc\"",
-                ));
-            }
-            Ok(MstaTuning {
-                gamma_bar,
-                delta,
-                integral_window_m,
-                error_unit_m,
-                control_period_s,
-            })
-        }
-        _ => Err(invalid(
+    let p = sim_core::tuning::MstaParams::from_config(c).ok_or_else(|| {
+        invalid(
             "controller.kind",
             format!("the parameter sheet is for \"msta\", not \"{}\"", c.kind()),
-        )),
+        )
+    })?;
+    if p.compensator != sim_core::control::Compensator::Agc {
+        return Err(invalid(
+            "controller.compensator",
+            "the exported function block implements \"agc\"",
+        ));
     }
+    Ok(MstaTuning {
+        gamma_bar: p.gamma_bar,
+        delta: p.delta,
+        integral_window_m: p.integral_window_m,
+        error_unit_m: p.error_unit_m,
+        control_period_s,
+    })
 }
 
 fn drive_model(s: &Scenario) -> DriveModel {
