@@ -10,6 +10,8 @@ use sim_core::control::{Compensator, ControllerConfig, DriveModel};
 use sim_core::params::*;
 use sim_core::tuning::*;
 
+mod support;
+
 fn msta(c: &ControllerConfig) -> MstaParams {
     MstaParams::from_config(c).expect("sweeps only run M-STA")
 }
@@ -238,53 +240,10 @@ fn cancel_stops_a_sweep_and_no_new_runs_start() {
 }
 
 /// A hand-built axis-like plant (numbers only need to be valid here).
+/// The constructed evaluations below need only a plausible plant: the
+/// shared axis-2-like mass load of 1 t (so the mass scaling is 1).
 fn plant() -> PlantParams {
-    PlantParams {
-        valve: ValveParams {
-            k_va: 100.0 / 60_000.0 / (5e5f64).sqrt(),
-            sigma: 0.5,
-            flow_curve: FlowCurve {
-                points: vec![(0.0, 0.0), (1.0, 1.0)],
-            },
-            dynamics: ValveDynamics {
-                omega1_rad_s: 150.0 * std::f64::consts::PI,
-                omega2_rad_s: 220.0 * std::f64::consts::PI,
-                zeta: 0.6,
-                slew_per_s: 15.0,
-                delay_s: 0.021,
-                order: ValveOrder::ThirdOrder,
-            },
-        },
-        cylinder: CylinderParams {
-            area_a_m2: 0.0127,
-            area_b_m2: 0.0096,
-            stroke_m: 0.583,
-            dead_volume_a_m3: 0.0011,
-            dead_volume_b_m3: 0.0061,
-        },
-        load: LoadParams::Mass {
-            mass_kg: 1000.0,
-            gravity_force_n: 5000.0,
-        },
-        friction: FrictionParams {
-            viscous_ns_m: 10900.0,
-            coulomb_n: 500.0,
-            stribeck_n: 300.0,
-            stribeck_velocity_m_s: 0.0011,
-            tanh_gain_s_m: 2000.0,
-        },
-        fluid: FluidParams {
-            beta_fluid_pa: 5.3e8,
-            air_fraction: 0.04,
-            constant_bulk_modulus_pa: None,
-        },
-        leakage: LeakageParams::default(),
-        supply: SupplyParams::Constant {
-            pressure_pa: 100e5,
-            tank_pressure_pa: 1e5,
-        },
-        sensors: SensorParams::default(),
-    }
+    support::axis2_like(1000.0, 5000.0)
 }
 
 /// A plant-aware constructed evaluation: the "true" loop gain is
