@@ -2,17 +2,9 @@
 //! line naming the field for invalid input; traces as CSV and JSON.
 
 use std::path::PathBuf;
-use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hydrotune"))
-}
-
-fn example(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../examples")
-        .join(name)
-}
+mod support;
+use support::{bin, example};
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hydrotune-cli-simulate-{}", std::process::id()));

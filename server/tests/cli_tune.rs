@@ -2,18 +2,8 @@
 //! sheet (schema `hydrotune.sheet/1`) with the recommendations in its log;
 //! invalid options exit 2 with one line naming the option.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hydrotune"))
-}
-
-fn example(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../examples")
-        .join(name)
-}
+mod support;
+use support::{bin, example};
 
 /// `hydrotune tune --quiet ARGS examples/axis2_tc1_pi.json`, which must
 /// succeed; the JSON sheet it prints.
