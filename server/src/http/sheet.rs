@@ -174,9 +174,9 @@ fn choices_of(log: &[StoredEntry], current: &ControllerConfig) -> Vec<sheet::Ste
     [Step::GammaBar, Step::IntegralWindow, Step::Delta]
         .into_iter()
         .filter_map(|step| {
+            let name = serde_json::to_value(step).ok()?;
             let entry = log.iter().rev().find(|e| {
-                e.kind == "tuning_sweep"
-                    && e.data.pointer("/sweep/step") == serde_json::to_value(step).ok().as_ref()
+                e.kind == "tuning_sweep" && e.data.pointer("/sweep/step") == Some(&name)
             })?;
             let rec: Recommendation =
                 serde_json::from_value(entry.data.get("recommendation")?.clone()).ok()?;

@@ -493,7 +493,7 @@ where
     F: Fn(&PlantParams, &ControllerConfig) -> Result<PointMetrics, E> + Sync,
     E: std::fmt::Display,
 {
-    opts.validate("robustness")?;
+    // The inner check validates the options before it runs anything.
     progress.add_total(opts.runs(controllers.len()));
     robustness_check_inner(nominal, controllers, opts, eval, progress)
 }

@@ -175,7 +175,7 @@ where
     F: Fn(&ControllerConfig) -> Result<PointMetrics, E> + Sync,
     E: std::fmt::Display,
 {
-    validate_values(step, base, values)?;
+    // `sweep_inner` validates before it runs anything.
     progress.add_total(values.len());
     sweep_inner(step, base, values, eval, progress)
 }
