@@ -263,3 +263,20 @@ fn detail_resolves_cited_sources() {
     );
     assert!(json["entry"]["rated_flow_l_min"]["source"] == "S4");
 }
+
+#[test]
+fn the_seed_source_names_its_author_in_full() {
+    let seed: Vec<_> = Catalog::builtin()
+        .sources()
+        .filter(|s| s.title.contains("Schmidt"))
+        .collect();
+    assert!(!seed.is_empty(), "the seed dissertation is a source");
+    for s in seed {
+        assert!(
+            s.title.contains("Lasse Schmidt") && s.title.contains("Aalborg University"),
+            "{}: {}",
+            s.id,
+            s.title
+        );
+    }
+}

@@ -70,3 +70,13 @@ async fn assets_are_embedded_with_their_types() {
     assert_eq!(get("/assets/nope.js").await.0, StatusCode::NOT_FOUND);
     assert!(web::assets::names().count() >= 6);
 }
+
+#[tokio::test]
+async fn footer_names_the_dissertation_author_in_full() {
+    let (_, _, body) = get("/").await;
+    assert!(
+        body.contains("Lasse Schmidt") && body.contains("Aalborg University"),
+        "footer must cite Lasse Schmidt, Aalborg University (2013)"
+    );
+    assert!(!body.contains("N. Schmidt"));
+}
