@@ -1,7 +1,7 @@
 //! Server configuration: one clap struct with an environment variable on each
 //! field (STYLE 12). Every limit is documented in docs/server.md.
 
-use std::net::IpAddr;
+use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 
 use clap::Args;
@@ -83,7 +83,27 @@ pub struct ServerConfig {
     pub token: Option<String>,
     /// Extra origins allowed for browser requests besides the server's own.
     pub allowed_origins: Vec<String>,
+    /// Extra `Host` names accepted besides the loopback names and the bound
+    /// IP (`--allow-host`; DNS-rebinding guard, `http::security`).
+    pub allowed_hosts: Vec<String>,
+    /// The address actually bound (set by `serve_with_listener`; `None` in
+    /// router tests, where any port of an allowed name is accepted).
+    pub bound: Option<SocketAddr>,
     pub limits: Limits,
+}
+
+impl ServerConfig {
+    /// Loopback defaults on `data_dir` (tests and embedding).
+    pub fn new(data_dir: PathBuf) -> Self {
+        Self {
+            data_dir,
+            token: None,
+            allowed_origins: vec![],
+            allowed_hosts: vec![],
+            bound: None,
+            limits: Limits::default(),
+        }
+    }
 }
 
 /// `$XDG_DATA_HOME/hydrotune`, else `~/.local/share/hydrotune`, else `./hydrotune-data`.

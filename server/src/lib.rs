@@ -24,10 +24,11 @@ pub use state::AppState;
 /// live simulations and let open requests finish (STYLE 12: tests pass a
 /// listener on port 0).
 pub async fn serve_with_listener(
-    config: ServerConfig,
+    mut config: ServerConfig,
     listener: TcpListener,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> anyhow::Result<()> {
+    config.bound = Some(listener.local_addr()?);
     let store = store::Store::open(&config.data_dir)?;
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let state = AppState::new(config, store, stop_rx);

@@ -212,6 +212,11 @@ async fn token_is_required_when_configured_and_query_token_sets_cookie() {
     let cookie = q.headers()["set-cookie"].to_str().unwrap().to_string();
     assert!(cookie.contains("HttpOnly") && cookie.contains("SameSite=Strict"));
     let pair = cookie.split(';').next().unwrap().to_string();
+    let port = s.base.rsplit(':').next().unwrap();
+    assert!(
+        pair.starts_with(&format!("hydrotune_token_{port}=")),
+        "the cookie is named for this instance's port: {pair}"
+    );
     let c = client()
         .get(s.url("/api/v1/sessions"))
         .header("cookie", pair)

@@ -31,6 +31,15 @@ pub struct ServeArgs {
         value_delimiter = ','
     )]
     pub allow_origins: Vec<String>,
+    /// Extra `Host` name the server answers to (repeatable; `NAME` for any
+    /// port, `NAME:PORT`, `.example.org` for subdomains, `*` for any host).
+    /// Loopback names and the bound IP are always allowed (DNS-rebinding guard).
+    #[arg(
+        long = "allow-host",
+        env = "HYDROTUNE_ALLOW_HOSTS",
+        value_delimiter = ','
+    )]
+    pub allow_hosts: Vec<String>,
     #[command(flatten)]
     pub limits: Limits,
 }
@@ -61,6 +70,8 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
         data_dir: args.data_dir.unwrap_or_else(default_data_dir),
         token,
         allowed_origins: args.allow_origins,
+        allowed_hosts: args.allow_hosts,
+        bound: None,
         limits: args.limits,
     };
     let runtime = tokio::runtime::Runtime::new()

@@ -65,6 +65,12 @@ pub fn app(state: AppState) -> Router {
         .layer(middleware::from_fn_with_state(
             state.clone(),
             security::require_token,
+        ))
+        // Outermost request check (DNS rebinding): nothing else runs for an
+        // unknown Host.
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            security::check_host,
         ));
     for l in security::header_layers() {
         router = router.layer(l);

@@ -10,17 +10,12 @@ use serde_json::{Value, json};
 use tower::ServiceExt;
 
 use super::{Incoming, app, serve_viewer};
-use crate::config::{Limits, ServerConfig};
+use crate::config::ServerConfig;
 use crate::state::AppState;
 use crate::store::Store;
 
 fn state() -> AppState {
-    let config = ServerConfig {
-        data_dir: std::env::temp_dir(),
-        token: None,
-        allowed_origins: vec![],
-        limits: Limits::default(),
-    };
+    let config = ServerConfig::new(std::env::temp_dir());
     let (tx, rx) = tokio::sync::watch::channel(false);
     // The server keeps the sender until shutdown; a dropped sender means "shut down".
     std::mem::forget(tx);
@@ -126,4 +121,114 @@ async fn a_viewer_over_channels_gets_hello_frames_and_applies_commands() {
     in_tx.send(Incoming::Closed).await.unwrap();
     viewer.await.unwrap();
     s.live.stop_all("test over");
+}
+
+/// A router as `serve` builds it for 127.0.0.1:8737.
+fn bound_state() -> AppState {
+    let mut config = ServerConfig::new(std::env::temp_dir());
+    config.bound = Some("127.0.0.1:8737".parse().unwrap());
+    let (tx, rx) = tokio::sync::watch::channel(false);
+    std::mem::forget(tx);
+    AppState::new(config, Store::open_in_memory().unwrap(), rx)
+}
+
+fn with_host(method: &str, uri: &str, host: &str, body: Option<&Value>) -> Request<Body> {
+    let origin = format!("http://{host}");
+    let b = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header("host", host)
+        .header("origin", origin);
+    match body {
+        Some(v) => b
+            .header("content-type", "application/json")
+            .body(Body::from(v.to_string())),
+        None => b.body(Body::empty()),
+    }
+    .unwrap()
+}
+
+fn ws_handshake(uri: &str, host: &str) -> Request<Body> {
+    Request::get(uri)
+        .header("host", host)
+        .header("origin", format!("http://{host}"))
+        .header("connection", "upgrade")
+        .header("upgrade", "websocket")
+        .header("sec-websocket-version", "13")
+        .header("sec-websocket-key", "dGhlIHNhbXBsZSBub25jZQ==")
+        .body(Body::empty())
+        .unwrap()
+}
+
+#[tokio::test]
+async fn a_rebound_host_is_refused_before_anything_runs() {
+    let s = bound_state();
+    let id = new_session(&s).await;
+    let evil = "evil.example:8737";
+    let scenario = sim_core::presets::scenario_document("axis2_tc1_msta").unwrap();
+    let create = json!({"name": "x", "scenario": scenario});
+    let requests = [
+        with_host("GET", "/api/v1/sessions", evil, None),
+        with_host("POST", "/api/v1/sessions", evil, Some(&create)),
+        with_host("DELETE", &format!("/api/v1/sessions/{id}"), evil, None),
+        ws_handshake(&format!("/api/v1/sessions/{id}/stream"), evil),
+        with_host("GET", "/", evil, None),
+    ];
+    for req in requests {
+        let what = format!("{} {}", req.method(), req.uri());
+        let (st, e) = call(&s, req).await;
+        assert_eq!(st, StatusCode::MISDIRECTED_REQUEST, "{what}: {e}");
+        assert_eq!(e["code"], "unknown_host", "{what}: {e}");
+        assert!(e["message"].as_str().unwrap().contains("--allow-host"));
+    }
+    // The session survived the DELETE and no live run was started.
+    assert_eq!(s.live.running(), 0);
+    let own = "127.0.0.1:8737";
+    let (st, list) = call(&s, with_host("GET", "/api/v1/sessions", own, None)).await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(list.to_string().matches(&id).count(), 1, "{list}");
+    for own in ["localhost:8737", "[::1]:8737"] {
+        let (st, _) = call(
+            &s,
+            with_host("POST", "/api/v1/sessions", own, Some(&create)),
+        )
+        .await;
+        assert_eq!(st, StatusCode::CREATED, "{own}");
+    }
+    let (st, _) = call(
+        &s,
+        ws_handshake(&format!("/api/v1/sessions/{id}/stream"), own),
+    )
+    .await;
+    assert_ne!(st, StatusCode::MISDIRECTED_REQUEST);
+    s.live.stop_all("test over");
+}
+
+#[tokio::test]
+async fn allow_host_adds_a_name_and_origin_is_checked_against_allowed_hosts() {
+    let s = bound_state();
+    let mut config = (*s.config).clone();
+    config.allowed_hosts = vec!["axis.lan".into()];
+    let s = AppState {
+        config: std::sync::Arc::new(config),
+        ..s
+    };
+    let (st, _) = call(
+        &s,
+        with_host("GET", "/api/v1/sessions", "axis.lan:8737", None),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK);
+    // An allowed Host with a foreign Origin: refused by the Origin check.
+    let req = Request::post("/api/v1/sessions")
+        .header("host", "127.0.0.1:8737")
+        .header("origin", "http://evil.example:8737")
+        .header("content-type", "application/json")
+        .body(Body::from("{}"))
+        .unwrap();
+    let (st, e) = call(&s, req).await;
+    assert_eq!(
+        (st, e["code"].as_str()),
+        (StatusCode::FORBIDDEN, Some("forbidden_origin"))
+    );
 }
