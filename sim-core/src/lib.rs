@@ -10,6 +10,7 @@ pub mod control;
 pub mod error;
 pub mod estimators;
 pub mod linear;
+pub mod measured;
 pub mod metrics;
 pub mod params;
 pub mod plant;

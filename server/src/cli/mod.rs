@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod analyze;
 mod catalog;
+mod import;
 mod serve;
 mod simulate;
 mod tune;
@@ -47,6 +48,8 @@ pub enum Command {
     Catalog(catalog::CatalogCommand),
     /// Headless four-step commissioning; prints the parameter sheet (JSON).
     Tune(tune::TuneArgs),
+    /// Import a measured trace (CSV/JSON) and print the import report (JSON).
+    Import(import::ImportArgs),
 }
 
 /// How a command failed, mapped onto the documented exit codes.
@@ -84,6 +87,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Analyze { scenario, bode } => analyze::run(&scenario, bode),
         Command::Catalog(cmd) => catalog::run(cmd),
         Command::Tune(args) => tune::run(args),
+        Command::Import(args) => import::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,6 +7,9 @@ mod bode;
 mod catalog;
 pub mod error;
 pub mod extract;
+mod measurements;
+#[cfg(test)]
+mod measurements_tests;
 mod runs;
 pub mod security;
 mod sessions;
@@ -39,7 +42,7 @@ pub use stream::{Incoming, serve_viewer};
 #[derive(OpenApi)]
 #[openapi(
     info(title = "hydrotune API", description = "Commissioning server for hydraulic cylinder drives (SPEC §7.1). Errors are `{code, message, field}`."),
-    tags((name = "sessions"), (name = "wizard"), (name = "live"), (name = "simulate"), (name = "presets"), (name = "catalog"), (name = "tuning"), (name = "health"))
+    tags((name = "sessions"), (name = "wizard"), (name = "live"), (name = "simulate"), (name = "presets"), (name = "catalog"), (name = "tuning"), (name = "measurements"), (name = "health"))
 )]
 struct ApiDoc;
 
@@ -105,6 +108,16 @@ fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(tuning::create))
         .routes(routes!(tuning::get, tuning::cancel))
         .routes(routes!(tuning::create_for_session))
+        .merge(measurement_routes())
+}
+
+/// Issue #12 routes; imports carry whole PLC trends, so their body limit is
+/// larger than the API default.
+fn measurement_routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(measurements::create, measurements::list))
+        .routes(routes!(measurements::get))
+        .layer(DefaultBodyLimit::max(measurements::MAX_UPLOAD_BYTES))
 }
 
 /// The browser wizard: `/`, `/wizard/…` pages and `/assets/*` (web crate).

@@ -28,6 +28,17 @@ const MIGRATIONS: &[&str] = &[
         data        TEXT NOT NULL,
         PRIMARY KEY (session_id, seq)
     );",
+    // 2: measured traces of the real axis (issue #12), stored with their session.
+    "CREATE TABLE measurements (
+        session_id  TEXT NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+        id          INTEGER NOT NULL,
+        name        TEXT NOT NULL,
+        created_ms  INTEGER NOT NULL,
+        samples     INTEGER NOT NULL,
+        meta        TEXT NOT NULL,          -- mapping, import report, signal list (JSON)
+        data        BLOB NOT NULL,          -- little-endian f64 columns (store/measurements.rs)
+        PRIMARY KEY (session_id, id)
+    );",
 ];
 
 /// The schema version this build expects.

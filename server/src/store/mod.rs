@@ -3,6 +3,7 @@
 //! closures to that thread and awaits their result, so no request ever blocks
 //! the executor and every acknowledged change is committed before the reply.
 
+pub mod measurements;
 mod migrations;
 pub mod sessions;
 

@@ -1,0 +1,271 @@
+//! Measured traces of the real axis (issue #12):
+//! `POST /api/v1/sessions/{id}/measurements` imports a CSV/JSON file (the raw
+//! bytes are the body, the column mapping is the `map` query parameter in the
+//! CLI's `--map` grammar), stores it with the session and logs it;
+//! `GET …/measurements` lists them (with the last mapping, so the wizard can
+//! offer it again); `GET …/measurements/{mid}` returns the samples.
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::StatusCode;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use sim_core::measured::MeasuredTrace;
+use trace_import::{ColumnMap, Format, ImportError, ImportOptions};
+use utoipa::{IntoParams, ToSchema};
+
+use super::error::{ApiError, ErrorBody};
+use super::simulate::batch;
+use crate::sessions;
+use crate::state::AppState;
+use crate::store::NewLogEntry;
+use crate::store::measurements::{self, MeasurementInfo};
+
+/// Largest accepted upload: a 10⁶-row, eight-column PLC trend is ~60 MB.
+pub const MAX_UPLOAD_BYTES: usize = 96 * 1024 * 1024;
+/// Longest measurement name.
+const MAX_NAME: usize = 200;
+/// Default and largest number of points `GET …/measurements/{mid}` returns.
+const DEFAULT_POINTS: usize = 5_000;
+const MAX_POINTS: usize = 200_000;
+
+/// Query of the import.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct ImportQuery {
+    /// Column mapping `t=Time:ms,x=Pos:mm,xr=Ref:mm,u=Cmd:%,pa=pA:bar` (or `rate=1000` instead of `t=`).
+    pub map: String,
+    /// Display name (default `measurement N`).
+    pub name: Option<String>,
+    /// `csv` or `json` (default: detected).
+    #[param(value_type = Option<String>)]
+    pub format: Option<Format>,
+    /// CSV separator: `,` `;` or `tab` (default: detected from the header).
+    pub delimiter: Option<String>,
+    /// Accept decimal commas (default: yes unless the separator is `,`).
+    pub decimal_comma: Option<bool>,
+}
+
+/// Answer of a successful import.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ImportedView {
+    pub measurement: MeasurementInfo,
+}
+
+/// Query of `GET …/measurements/{mid}`.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct SamplesQuery {
+    /// At most this many points (every n-th sample; default 5000, max 200000).
+    pub max_points: Option<usize>,
+}
+
+/// A measurement with (decimated) samples, column-major in SI.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct MeasurementView {
+    pub measurement: MeasurementInfo,
+    /// Keep-every-n used.
+    pub every: usize,
+    /// `{"t_s": […], "x_m": […], …}` for the present signals.
+    #[schema(value_type = Object)]
+    pub columns: Value,
+}
+
+/// Import a measured trace into the session.
+#[utoipa::path(post, path = "/sessions/{id}/measurements", tag = "measurements",
+    params(("id" = String, Path, description = "session id"), ImportQuery),
+    request_body(content = String, content_type = "text/csv", description = "the file as written by the PLC / scope / logger (CSV or JSON)"),
+    responses((status = 201, body = ImportedView),
+              (status = 400, body = ErrorBody, description = "bad mapping or query"),
+              (status = 404, body = ErrorBody),
+              (status = 413, body = ErrorBody, description = "file too large"),
+              (status = 422, body = ErrorBody, description = "file refused: the message names row and column")))]
+pub async fn create(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<ImportQuery>, QueryRejection>,
+    body: Bytes,
+) -> Result<(StatusCode, Json<ImportedView>), ApiError> {
+    let Query(q) = query.map_err(|e| ApiError::bad_request("invalid_query", e.body_text()))?;
+    sessions::get(&state, &id).await?;
+    let options = import_options(&q)?;
+    let name = q.name.clone().unwrap_or_default();
+    if name.len() > MAX_NAME {
+        return Err(ApiError::bad_request(
+            "invalid_query",
+            format!("name is longer than {MAX_NAME} bytes"),
+        )
+        .field("name"));
+    }
+    let imported = parse(&state, body, options).await?;
+    let info = store(&state, &id, name, q.map, imported).await?;
+    Ok((
+        StatusCode::CREATED,
+        Json(ImportedView { measurement: info }),
+    ))
+}
+
+fn import_options(q: &ImportQuery) -> Result<ImportOptions, ApiError> {
+    let map = ColumnMap::parse(&q.map)
+        .map_err(|e| ApiError::bad_request("invalid_mapping", e.to_string()).field("map"))?;
+    let mut options = ImportOptions::new(map);
+    options.format = q.format;
+    options.decimal_comma = q.decimal_comma;
+    options.max_bytes = MAX_UPLOAD_BYTES;
+    options.delimiter = match q.delimiter.as_deref() {
+        None => None,
+        Some(",") => Some(b','),
+        Some(";") => Some(b';'),
+        Some("tab") | Some("\t") => Some(b'\t'),
+        Some(other) => {
+            return Err(ApiError::bad_request(
+                "invalid_query",
+                format!("delimiter must be ',', ';' or 'tab', got '{other}'"),
+            )
+            .field("delimiter"));
+        }
+    };
+    Ok(options)
+}
+
+/// Parse on the blocking pool (10⁶ rows take about a second).
+async fn parse(
+    state: &AppState,
+    body: Bytes,
+    options: ImportOptions,
+) -> Result<trace_import::Imported, ApiError> {
+    let result = batch(state, move || {
+        Ok(trace_import::import(&body, &options, &mut |_| {}))
+    })
+    .await?;
+    result.map_err(import_error)
+}
+
+/// An import refusal as an API error (413 for size, 422 otherwise).
+pub fn import_error(e: ImportError) -> ApiError {
+    match &e {
+        ImportError::TooLarge { .. } | ImportError::TooManyRows { .. } => {
+            ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", e.to_string())
+        }
+        ImportError::Mapping(_) => {
+            ApiError::bad_request("invalid_mapping", e.to_string()).field("map")
+        }
+        ImportError::Format { column, .. } => {
+            let err = ApiError::unprocessable("invalid_measurement", e.to_string());
+            match column {
+                Some(c) => err.field(c.clone()),
+                None => err,
+            }
+        }
+        _ => ApiError::unprocessable("invalid_measurement", e.to_string()),
+    }
+}
+
+/// Store the trace and log it in one transaction.
+async fn store(
+    state: &AppState,
+    id: &str,
+    name: String,
+    map: String,
+    imported: trace_import::Imported,
+) -> Result<MeasurementInfo, ApiError> {
+    let report = serde_json::to_value(&imported.report).map_err(ApiError::internal)?;
+    let trace = imported.trace;
+    let out = state
+        .store
+        .modify(
+            id.to_string(),
+            Box::new(move |tx, rec| {
+                let next: i64 = tx.query_row(
+                    "SELECT COALESCE(MAX(id), 0) + 1 FROM measurements WHERE session_id = ?1",
+                    [&rec.id],
+                    |r| r.get(0),
+                )?;
+                let name = if name.trim().is_empty() { format!("measurement {next}") } else { name };
+                let mid = measurements::insert(tx, &rec.id, &name, &map, &report, &trace)?;
+                let entry = NewLogEntry::new(
+                    "measurement",
+                    json!({ "measurement": mid, "name": name, "samples": trace.len(),
+                            "duration_s": trace.duration_s(), "map": map, "issues": report["counts"] }),
+                );
+                let info = MeasurementInfo {
+                    id: mid,
+                    name,
+                    created_ms: crate::store::now_ms(),
+                    map,
+                    samples: trace.len() as i64,
+                    report,
+                };
+                Ok::<_, crate::store::StoreError>((info, vec![entry]))
+            }),
+        )
+        .await?;
+    match out {
+        None => Err(ApiError::not_found("session")),
+        Some(Err(e)) => Err(e.into()),
+        Some(Ok((_, info))) => Ok(info),
+    }
+}
+
+/// List the session's measurements (newest mapping last).
+#[utoipa::path(get, path = "/sessions/{id}/measurements", tag = "measurements",
+    params(("id" = String, Path, description = "session id")),
+    responses((status = 200, body = Vec<MeasurementInfo>), (status = 404, body = ErrorBody)))]
+pub async fn list(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Vec<MeasurementInfo>>, ApiError> {
+    sessions::get(&state, &id).await?;
+    Ok(Json(state.store.list_measurements(id).await?))
+}
+
+/// One measurement's samples (decimated to `max_points`).
+#[utoipa::path(get, path = "/sessions/{id}/measurements/{mid}", tag = "measurements",
+    params(("id" = String, Path, description = "session id"), ("mid" = i64, Path, description = "measurement id"), SamplesQuery),
+    responses((status = 200, body = MeasurementView), (status = 404, body = ErrorBody)))]
+pub async fn get(
+    State(state): State<AppState>,
+    Path((id, mid)): Path<(String, i64)>,
+    query: Result<Query<SamplesQuery>, QueryRejection>,
+) -> Result<Json<MeasurementView>, ApiError> {
+    let Query(q) = query.map_err(|e| ApiError::bad_request("invalid_query", e.body_text()))?;
+    let (info, trace) = load(&state, &id, mid).await?;
+    let max = q.max_points.unwrap_or(DEFAULT_POINTS).clamp(2, MAX_POINTS);
+    let every = trace.len().div_ceil(max).max(1);
+    Ok(Json(MeasurementView {
+        measurement: info,
+        every,
+        columns: columns(&trace, every),
+    }))
+}
+
+/// A stored measurement or 404.
+pub async fn load(
+    state: &AppState,
+    id: &str,
+    mid: i64,
+) -> Result<(MeasurementInfo, MeasuredTrace), ApiError> {
+    sessions::get(state, id).await?;
+    state
+        .store
+        .load_measurement(id.to_string(), mid)
+        .await?
+        .ok_or_else(|| ApiError::not_found("measurement"))
+}
+
+/// Column-major JSON of the present signals, every `every`-th sample.
+pub fn columns(trace: &MeasuredTrace, every: usize) -> Value {
+    let pick = |v: &[f64]| Value::from(v.iter().step_by(every).copied().collect::<Vec<f64>>());
+    let mut map = serde_json::Map::new();
+    map.insert("t_s".into(), pick(&trace.t_s));
+    for (name, sig) in trace.signals() {
+        if let Some(s) = sig {
+            map.insert(name.into(), pick(s));
+        }
+    }
+    Value::Object(map)
+}
