@@ -8,17 +8,12 @@ use serde_json::{Value, json};
 use tower::ServiceExt;
 
 use super::app;
-use crate::config::{Limits, ServerConfig};
+use crate::config::ServerConfig;
 use crate::state::AppState;
 use crate::store::Store;
 
 pub(super) fn state() -> AppState {
-    let config = ServerConfig {
-        data_dir: std::env::temp_dir(),
-        token: None,
-        allowed_origins: vec![],
-        limits: Limits::default(),
-    };
+    let config = ServerConfig::new(std::env::temp_dir());
     let (tx, rx) = tokio::sync::watch::channel(false);
     std::mem::forget(tx); // a dropped sender would mean "shut down"
     AppState::new(config, Store::open_in_memory().unwrap(), rx)
