@@ -49,6 +49,28 @@ pub struct Limits {
     /// oldest first; session jobs' results stay in the session log).
     #[arg(long, env = "HYDROTUNE_MAX_JOBS", default_value_t = 64)]
     pub max_jobs: usize,
+    /// Open TCP connections at most (further ones are closed at once;
+    /// upgraded WebSockets are bounded by --max-viewers instead).
+    #[arg(long, env = "HYDROTUNE_MAX_CONNECTIONS", default_value_t = 256)]
+    pub max_connections: usize,
+    /// A new connection that sends nothing for this long is closed, s.
+    #[arg(
+        long,
+        env = "HYDROTUNE_IDLE_CONNECTION_TIMEOUT_S",
+        default_value_t = 15.0
+    )]
+    pub idle_connection_timeout_s: f64,
+    /// A request head must be complete this long after the connection's
+    /// first byte or the previous response (also the keep-alive idle time), s.
+    #[arg(long, env = "HYDROTUNE_HEADER_READ_TIMEOUT_S", default_value_t = 10.0)]
+    pub header_read_timeout_s: f64,
+    /// A request body must keep arriving: longest pause between its chunks, s.
+    #[arg(long, env = "HYDROTUNE_BODY_READ_TIMEOUT_S", default_value_t = 30.0)]
+    pub body_read_timeout_s: f64,
+    /// On SIGTERM/SIGINT, open requests get this long to finish before the
+    /// remaining connections are dropped, s.
+    #[arg(long, env = "HYDROTUNE_SHUTDOWN_TIMEOUT_S", default_value_t = 10.0)]
+    pub shutdown_timeout_s: f64,
 }
 
 impl Limits {

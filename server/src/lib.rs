@@ -6,6 +6,7 @@ pub mod config;
 pub mod engine;
 pub mod http;
 pub mod jobs;
+pub mod listen;
 pub mod live;
 pub mod sessions;
 pub mod state;
@@ -31,28 +32,33 @@ pub async fn serve_with_listener(
     config.bound = Some(listener.local_addr()?);
     let store = store::Store::open(&config.data_dir)?;
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
-    let state = AppState::new(config, store, stop_rx);
+    let limits = listen::ConnLimits::from_limits(&config.limits);
+    let state = AppState::new(config, store, stop_rx.clone());
     let live = state.live.clone();
     let jobs = state.jobs.clone();
     let sockets = state.sockets.clone();
     let router = app(state);
-    let graceful = async move {
+    let stop_tx = std::sync::Arc::new(stop_tx);
+    let stopper = stop_tx.clone();
+    tokio::spawn(async move {
         shutdown.await;
         tracing::info!("shutting down: stopping live simulations");
         live.stop_all("server shutting down");
         jobs.cancel_all();
-        let _ = stop_tx.send(true);
-    };
-    axum::serve(listener, router)
-        .with_graceful_shutdown(graceful)
-        .await?;
-    // Upgraded WebSocket connections outlive `serve`: give their viewers a
-    // moment to forward the final status and close cleanly.
+        let _ = stopper.send(true);
+    });
+    listen::serve(listener, router, limits, stop_rx).await;
+    // Upgraded WebSocket connections outlive their HTTP connection: give
+    // their viewers a moment to forward the final status and close cleanly.
     let mut open = sockets.subscribe();
     let drained = open.wait_for(|n| *n == 0);
-    if tokio::time::timeout(SOCKET_DRAIN, drained).await.is_err() {
+    if tokio::time::timeout(SOCKET_DRAIN.min(limits.shutdown_timeout), drained)
+        .await
+        .is_err()
+    {
         tracing::warn!("closing with WebSocket viewers still open");
     }
+    drop(stop_tx);
     Ok(())
 }
 

@@ -123,6 +123,24 @@ impl Server {
         self.child.wait().expect("wait")
     }
 
+    /// SIGTERM, then wait at most `patience` for the exit (`None`: still
+    /// running; `Drop` kills it).
+    pub fn terminate_within(&mut self, patience: std::time::Duration) -> Option<ExitStatus> {
+        let out = Command::new("kill")
+            .args(["-TERM", &self.pid().to_string()])
+            .status()
+            .expect("run kill");
+        assert!(out.success());
+        let start = std::time::Instant::now();
+        while start.elapsed() < patience {
+            if let Some(status) = self.child.try_wait().expect("try_wait") {
+                return Some(status);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        None
+    }
+
     /// Resident memory of the server process, KiB (Linux `/proc`).
     pub fn rss_kib(&self) -> u64 {
         let status =

@@ -76,7 +76,12 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
     };
     let runtime = tokio::runtime::Runtime::new()
         .map_err(|e| CliError::Failed(format!("cannot start the runtime: {e}")))?;
-    runtime.block_on(serve(config, SocketAddr::new(ip, args.port)))
+    let deadline = std::time::Duration::from_secs_f64(config.limits.shutdown_timeout_s);
+    let result = runtime.block_on(serve(config, SocketAddr::new(ip, args.port)));
+    // Batch runs on blocking threads are cancelled at shutdown; never wait
+    // longer than the deadline for one that has not noticed yet.
+    runtime.shutdown_timeout(deadline);
+    result
 }
 
 async fn serve(config: ServerConfig, addr: SocketAddr) -> Result<(), CliError> {
@@ -135,6 +140,20 @@ fn check_limits(l: &Limits) -> Result<(), CliError> {
     }
     if l.stream_buffer == 0 {
         return bad("stream-buffer", "at least 1");
+    }
+    if l.max_connections == 0 {
+        return bad("max-connections", "at least 1");
+    }
+    let seconds = [
+        ("idle-connection-timeout-s", l.idle_connection_timeout_s),
+        ("header-read-timeout-s", l.header_read_timeout_s),
+        ("body-read-timeout-s", l.body_read_timeout_s),
+        ("shutdown-timeout-s", l.shutdown_timeout_s),
+    ];
+    for (flag, v) in seconds {
+        if !(v.is_finite() && (0.01..=86_400.0).contains(&v)) {
+            return bad(flag, "a number of seconds in 0.01..=86400");
+        }
     }
     Ok(())
 }
