@@ -136,3 +136,35 @@ fn robust_sweeps_and_the_safety_factor_reach_the_commissioning() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("safety_factor"), "{err}");
 }
+
+#[test]
+fn tune_prints_plc_code_in_real_as_plcopen_xml() {
+    let out = bin()
+        .args(["tune", "--quiet", "--no-robustness", "--format", "plcopen"])
+        .args(["--precision", "real"])
+        .arg(example("axis2_tc1_pi.json"))
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let xml = String::from_utf8(out.stdout).expect("UTF-8");
+    assert!(xml.starts_with("<?xml") && xml.is_ascii());
+    // M-STA, scaling and the scenario's PI as the benchmark, all in REAL.
+    for fb in ["FB_HYDROTUNE_MSTA", "FB_HYDROTUNE_SCALE", "FB_HYDROTUNE_PI"] {
+        assert!(
+            xml.contains(&format!("<pou name=\"{fb}\" pouType=\"functionBlock\">")),
+            "{fb}"
+        );
+    }
+    assert!(xml.contains("<REAL/>") && !xml.contains("<LREAL/>"));
+    let bad = bin()
+        .args(["tune", "--quiet", "--precision", "double"])
+        .arg(example("axis2_tc1_pi.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--precision"));
+}

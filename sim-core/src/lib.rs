@@ -23,4 +23,4 @@ pub mod tuning;
 pub use error::{ScenarioError, SimError};
 pub use params::PlantParams;
 pub use scenario::{NoCatalog, Scenario, ValveResolver};
-pub use sim::{RunOptions, RunResult, Sample, Simulation, run};
+pub use sim::{RunOptions, RunResult, Sample, Simulation, run, run_with_controller};

@@ -258,7 +258,29 @@ pub fn run_with_drive(
     drive: DriveModel,
     options: &RunOptions,
 ) -> Result<RunResult, SimError> {
-    let mut sim = Simulation::with_drive(scenario, drive)?;
+    let sim = Simulation::with_drive(scenario, drive)?;
+    run_simulation(sim, scenario, options)
+}
+
+/// [`run`] with a controller built outside the scenario's configuration —
+/// e.g. the single-precision model of the exported PLC block
+/// ([`crate::control::single`]); the scenario's `controller` is only used
+/// for validation.
+pub fn run_with_controller(
+    scenario: &Scenario,
+    controller: Box<dyn Controller>,
+    options: &RunOptions,
+) -> Result<RunResult, SimError> {
+    let mut sim = Simulation::new(scenario)?;
+    sim.controller = controller;
+    run_simulation(sim, scenario, options)
+}
+
+fn run_simulation(
+    mut sim: Simulation,
+    scenario: &Scenario,
+    options: &RunOptions,
+) -> Result<RunResult, SimError> {
     let period = scenario.sim.control_period_s;
     let program = &scenario.reference;
     let single = program.single_pass();

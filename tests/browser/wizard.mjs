@@ -282,7 +282,7 @@ async function run() {
   await shot("08-export");
   const summary = (await text("#sheet-summary tbody")).replace(/\s+/g, " ");
   check("the export summary names the sweep choice and the robustness result", /Step 2 sweep recommended [0-9.]+, exported 6(\.0+)? \(overridden\)/.test(summary) && /Robustness check worst max error/.test(summary), summary.slice(-300));
-  for (const fmt of ["json", "csv", "st"]) {
+  for (const fmt of ["json", "csv", "st", "plcopen", "st-real"]) {
     const [dl] = await Promise.all([page.waitForEvent("download"), page.click("#dl-" + fmt)]);
     const content = readFileSync(await dl.path(), "utf8");
     checkExport(fmt, content, dl.suggestedFilename());
@@ -309,6 +309,10 @@ function checkExport(fmt, content, name) {
     check("CSV sheet downloads as name,value,unit", content.startsWith("name,value,unit\n") && /\ntuning\.delta,8,/.test(content), `${name}: ${content.split("\n").length} rows`);
   } else if (fmt === "st") {
     check("Structured Text downloads as a function block", content.includes("FUNCTION_BLOCK FB_HYDROTUNE_MSTA") && content.includes("END_FUNCTION_BLOCK") && content.includes("T_S : LREAL := 0.001"), name);
+  } else if (fmt === "st-real") {
+    check("Structured Text for 32-bit PLCs uses REAL", content.includes("T_S : REAL := 0.001") && !content.includes("LREAL") && name.endsWith("-real.st"), name);
+  } else if (fmt === "plcopen") {
+    check("PLCopen XML downloads with the function blocks", content.startsWith("<?xml") && content.includes('<pou name="FB_HYDROTUNE_MSTA" pouType="functionBlock">') && name.endsWith(".xml"), name);
   } else {
     check("printable HTML sheet has the two SVG plots", (content.match(/<svg/g) || []).length === 2 && content.includes("Parameter sheet"), name);
     check("printable HTML sheet has the robustness table", content.includes("Robustness on perturbed plants"), name);

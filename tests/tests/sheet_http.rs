@@ -29,7 +29,11 @@ async fn create(s: &Server, preset: &str) -> String {
 }
 
 async fn sheet(s: &Server, id: &str, format: &str) -> (u16, String, String) {
-    let r = reqwest::get(s.url(&format!("/api/v1/sessions/{id}/sheet?format={format}")))
+    sheet_with(s, id, &format!("format={format}")).await
+}
+
+async fn sheet_with(s: &Server, id: &str, query: &str) -> (u16, String, String) {
+    let r = reqwest::get(s.url(&format!("/api/v1/sessions/{id}/sheet?{query}")))
         .await
         .unwrap();
     let status = r.status().as_u16();
@@ -74,8 +78,17 @@ async fn every_format_of_an_msta_session() {
     assert_eq!(html.matches("<svg").count(), 2);
     let (st, _, text) = sheet(&s, &id, "st").await;
     assert_eq!(st, 200);
-    let fb = web::sheet::st::interp::FunctionBlock::parse(&text).expect("served ST parses");
-    assert_eq!(fb.get_num("GAMMA_P").unwrap(), 8.0 / 9.0);
+    // The text itself is judged by matiec in web/tests/plc_blocks.rs.
+    assert!(text.contains("FUNCTION_BLOCK FB_HYDROTUNE_MSTA\n") && text.is_ascii());
+    assert!(text.contains(&format!("GAMMA_P : LREAL := {:?};", 8.0f64 / 9.0)));
+    let (st, _, real) = sheet_with(&s, &id, "format=st&precision=real").await;
+    assert_eq!(st, 200);
+    assert!(
+        real.contains(&format!("GAMMA_P : REAL := {:?};", 8.0f32 / 9.0)) && !real.contains("LREAL")
+    );
+    let (st, mime, xml) = sheet(&s, &id, "plcopen").await;
+    assert_eq!((st, mime.as_str()), (200, "application/xml"));
+    assert!(xml.contains("<pou name=\"FB_HYDROTUNE_MSTA\" pouType=\"functionBlock\">"));
 }
 
 #[tokio::test]
@@ -96,4 +109,10 @@ async fn errors_name_the_field() {
         "the preset runs the PI: {body}"
     );
     assert_eq!(sheet(&s, "nope", "json").await.0, 404);
+    let (st, _, body) = sheet_with(&s, &id, "format=st&precision=double").await;
+    let e: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(
+        (st, e["code"].as_str(), e["field"].as_str()),
+        (400, Some("invalid_precision"), Some("precision"))
+    );
 }

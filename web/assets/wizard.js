@@ -563,10 +563,12 @@
   // ---------- export ----------
   async function initExport() {
     await loadSession();
-    for (const f of ["json", "csv", "html", "st"]) {
-      const a = $("#dl-" + f);
-      a.href = HT.api.sheetUrl(sid, f);
-      if (f !== "html") a.setAttribute("download", `${(session.name || "axis").replace(/[^A-Za-z0-9_-]+/g, "_")}.${f === "st" ? "st" : f}`);
+    const stem = (session.name || "axis").replace(/[^A-Za-z0-9_-]+/g, "_");
+    for (const [id, f, ext, extra] of [["json", "json", "json", ""], ["csv", "csv", "csv", ""], ["html", "html", "html", ""],
+      ["st", "st", "st", ""], ["plcopen", "plcopen", "xml", ""], ["st-real", "st", "st", "&precision=real"]]) {
+      const a = $("#dl-" + id);
+      a.href = HT.api.sheetUrl(sid, f) + extra;
+      if (f !== "html") a.setAttribute("download", `${stem}${extra ? "-real" : ""}.${ext}`);
     }
     try {
       const sheet = await HT.api.get(`/sessions/${sid}/sheet?format=json`);

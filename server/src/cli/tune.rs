@@ -18,7 +18,7 @@ use sim_core::tuning::{
     benchmark_for, commission_scenario,
 };
 use sim_core::{RunOptions, Scenario, SimError};
-use web::sheet::{self, Context, Format, LogEntry, Sheet};
+use web::sheet::{self, Context, ExportOptions, Format, LogEntry, Precision, Sheet};
 
 use super::CliError;
 
@@ -60,9 +60,13 @@ pub struct TuneArgs {
     /// margin and 1 is reasonable).
     #[arg(long, value_name = "F")]
     pub safety_factor: Option<f64>,
-    /// Sheet format on stdout: json (default), csv, html, st.
+    /// Sheet format on stdout: json (default), csv, html, st, plcopen.
     #[arg(long, default_value = "json")]
     pub format: String,
+    /// Floating-point type of the controller code (st, plcopen): lreal or
+    /// real (32-bit PLCs).
+    #[arg(long, default_value = "lreal")]
+    pub precision: String,
     /// Also write the full commissioning report (sweeps, verdicts, robustness) as JSON.
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
@@ -89,6 +93,8 @@ fn failed(e: impl std::fmt::Display) -> CliError {
 pub fn run(args: TuneArgs) -> Result<(), CliError> {
     let format =
         Format::parse(&args.format).map_err(|e| invalid(format!("--format: {}", e.message)))?;
+    let precision = Precision::parse(&args.precision)
+        .map_err(|e| invalid(format!("--precision: {}", e.message)))?;
     let text = std::fs::read_to_string(&args.scenario)
         .map_err(|e| invalid(format!("{}: cannot read: {e}", args.scenario.display())))?;
     let scenario =
@@ -114,7 +120,7 @@ pub fn run(args: TuneArgs) -> Result<(), CliError> {
         bench.as_ref().map(|b| b.source.as_str()),
         args.axis_name,
     )?;
-    println!("{}", sheet.render(format));
+    println!("{}", sheet.render_with(format, ExportOptions { precision }));
     Ok(())
 }
 

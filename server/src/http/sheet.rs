@@ -1,4 +1,5 @@
-//! `GET /api/v1/sessions/{id}/sheet?format=json|csv|html|st` (SPEC §7.1):
+//! `GET /api/v1/sessions/{id}/sheet?format=json|csv|html|st|plcopen` (SPEC §7.1),
+//! with `precision=lreal|real` for the controller code (issue #13):
 //! the parameter sheet of a session's current M-STA, rendered by
 //! `web::sheet` (docs/sheet.md). The program is run once with the current
 //! parameters so the sheet's metrics and plots belong to exactly the
@@ -15,7 +16,7 @@ use sim_core::control::ControllerConfig;
 use sim_core::tuning::{MstaParams, Recommendation, RobustnessReport, Step};
 use sim_core::{RunOptions, Scenario};
 use utoipa::IntoParams;
-use web::sheet::{self, Benchmark, Context, Format, LogEntry, Sheet};
+use web::sheet::{self, Benchmark, Context, ExportOptions, Format, LogEntry, Precision, Sheet};
 
 use super::error::{ApiError, ErrorBody};
 use super::simulate::{batch, validated_for_batch};
@@ -30,8 +31,11 @@ const MAX_TRACE: usize = 20_000;
 #[derive(Debug, Deserialize, IntoParams)]
 #[serde(deny_unknown_fields)]
 pub struct SheetQuery {
-    /// `json` (default), `csv`, `html` or `st`.
+    /// `json` (default), `csv`, `html`, `st` or `plcopen` (TC6 XML 2.01).
     pub format: Option<String>,
+    /// Floating-point type of the controller code (`st`, `plcopen`):
+    /// `lreal` (default) or `real` for 32-bit PLCs.
+    pub precision: Option<String>,
 }
 
 /// The parameter sheet of the session's current M-STA parameters.
@@ -47,6 +51,9 @@ pub async fn sheet(
 ) -> Result<Response, ApiError> {
     let format = Format::parse(q.format.as_deref().unwrap_or("json"))
         .map_err(|e| ApiError::bad_request("invalid_format", e.message).field("format"))?;
+    let precision = Precision::parse(q.precision.as_deref().unwrap_or("lreal"))
+        .map_err(|e| ApiError::bad_request("invalid_precision", e.message).field("precision"))?;
+    let options = ExportOptions { precision };
     let rec = sessions::get(&state, &id).await?;
     let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
     require_msta(&scenario)?;
@@ -55,7 +62,7 @@ pub async fn sheet(
         .read_log(rec.id.clone(), 0, 10_000, None, LogOrder::OldestFirst)
         .await?;
     let ctx = context(&rec, &log, &scenario.controller);
-    let text = batch(&state, move || render(&scenario, ctx, format)).await?;
+    let text = batch(&state, move || render(&scenario, ctx, format, options)).await?;
     Ok(respond(&rec.name, format, text))
 }
 
@@ -71,7 +78,12 @@ fn require_msta(s: &Scenario) -> Result<(), ApiError> {
 }
 
 /// Run the program with the current parameters and render the sheet.
-fn render(scenario: &Scenario, ctx: Context, format: Format) -> Result<String, String> {
+fn render(
+    scenario: &Scenario,
+    ctx: Context,
+    format: Format,
+    export: ExportOptions,
+) -> Result<String, String> {
     let every = scenario.sim.steps().div_ceil(MAX_TRACE).max(1);
     let options = RunOptions {
         trace_every: every,
@@ -82,7 +94,7 @@ fn render(scenario: &Scenario, ctx: Context, format: Format) -> Result<String, S
     let input =
         sheet::sheet_input(scenario, &metrics, &run.trace, ctx).map_err(|e| e.to_string())?;
     let sheet = Sheet::new(input).map_err(|e| e.to_string())?;
-    Ok(sheet.render(format))
+    Ok(sheet.render_with(format, export))
 }
 
 fn respond(name: &str, format: Format, text: String) -> Response {

@@ -19,6 +19,7 @@ mod law;
 mod open_loop;
 mod pi;
 pub mod seed_tables;
+pub mod single;
 mod sliding;
 mod ta3;
 

@@ -11,8 +11,8 @@ use sim_core::params::SupplyParams;
 
 use super::{
     Benchmark, Component, DEFAULT_G_MIN_FRACTION, DEFAULT_P_S_FLOOR_PA, DriveModel, Fact, LogEntry,
-    Metrics, MstaTuning, PlotTrace, Program, Provenance, SheetError, SheetInput, decimate, invalid,
-    software_version,
+    Metrics, MstaTuning, PlotTrace, Program, Provenance, SensorScaling, SheetError, SheetInput,
+    decimate, invalid, software_version,
 };
 
 /// Points kept of the final run for the printable plots.
@@ -61,6 +61,7 @@ pub fn sheet_input(
         axis_name: name,
         valve: ctx.valve.unwrap_or_else(|| valve_component(doc, &model)),
         cylinder: ctx.cylinder.unwrap_or_else(|| cylinder_component(doc)),
+        sensors: sensor_scaling(scenario, &model),
         model,
         tuning,
         metrics: metrics_from(metrics)?,
@@ -128,6 +129,29 @@ fn drive_model(s: &Scenario) -> DriveModel {
         flow_table: p.valve.flow_curve.points.clone(),
         g_min_fraction: DEFAULT_G_MIN_FRACTION,
         p_s_floor_pa: DEFAULT_P_S_FLOOR_PA,
+    }
+}
+
+/// Standard ranges of industrial pressure transmitters, Pa (100 … 600 bar).
+const PRESSURE_RANGES_PA: [f64; 5] = [100e5, 160e5, 250e5, 400e5, 600e5];
+
+/// The scaling block's data: the twin's position resolution (1 µm when the
+/// twin's sensor is ideal) and the smallest standard transmitter range that
+/// covers the supply pressure.
+fn sensor_scaling(s: &Scenario, m: &DriveModel) -> SensorScaling {
+    let q = s.plant.sensors.position_resolution_m;
+    let default = SensorScaling::default();
+    SensorScaling {
+        position_m_per_count: if q > 0.0 {
+            q
+        } else {
+            default.position_m_per_count
+        },
+        pressure_range_pa: PRESSURE_RANGES_PA
+            .into_iter()
+            .find(|r| *r >= m.supply_pressure_pa)
+            .unwrap_or(m.supply_pressure_pa),
+        ..default
     }
 }
 

@@ -11,6 +11,7 @@ mod csv;
 mod evidence;
 mod html;
 pub mod input;
+pub mod plcopen;
 pub mod st;
 mod svg;
 
@@ -21,7 +22,8 @@ pub use csv::to_csv;
 pub use evidence::{ControllerSummary, Robustness, StepChoice};
 pub use html::to_html;
 pub use input::{Context, component_from_catalog, now_utc_iso, sheet_input};
-pub use st::to_structured_text;
+pub use plcopen::to_plcopen_xml;
+pub use st::{ExportOptions, Precision, to_structured_text, to_structured_text_with};
 
 /// Version tag of the JSON sheet; bump on incompatible changes.
 pub const SCHEMA: &str = "hydrotune.sheet/1";
@@ -115,6 +117,34 @@ impl DriveModel {
     pub fn g_hat_min(&self) -> f64 {
         let p_s = self.supply_pressure_pa.max(self.p_s_floor_pa);
         self.g_min_fraction * self.g_coefficient() * (self.mu().min(1.0) * p_s).sqrt()
+    }
+}
+
+/// How the raw sensor signals map to SI (the scaling block
+/// `FB_HYDROTUNE_SCALE`): position counts, 4–20 mA pressure transmitters,
+/// ±10 V spool feedback.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SensorScaling {
+    /// Position resolution, m per count (the scenario's
+    /// `axis.sensors.position_resolution_m`; 1 µm if the twin's is ideal).
+    pub position_m_per_count: f64,
+    /// Position at 0 counts, m.
+    pub position_offset_m: f64,
+    /// Pressure at 20 mA, Pa gauge (the smallest standard transmitter range
+    /// that covers the supply pressure).
+    pub pressure_range_pa: f64,
+    /// Spool feedback voltage at 100 % opening, V.
+    pub spool_volt_full_scale: f64,
+}
+
+impl Default for SensorScaling {
+    fn default() -> Self {
+        Self {
+            position_m_per_count: 1e-6,
+            position_offset_m: 0.0,
+            pressure_range_pa: 25e6,
+            spool_volt_full_scale: 10.0,
+        }
     }
 }
 
@@ -228,6 +258,7 @@ pub struct SheetInput {
     pub cylinder: Component,
     pub model: DriveModel,
     pub tuning: MstaTuning,
+    pub sensors: SensorScaling,
     pub metrics: Metrics,
     pub program: Program,
     pub benchmark: Option<Benchmark>,
@@ -267,6 +298,9 @@ pub struct Sheet {
     pub model: DriveModel,
     pub tuning: MstaTuning,
     pub derived: Derived,
+    /// Raw-signal scaling of the sensors (absent in older sheets: defaults).
+    #[serde(default)]
+    pub sensors: SensorScaling,
     pub metrics: Metrics,
     pub program: Program,
     #[serde(default)]
@@ -296,6 +330,7 @@ impl Sheet {
     pub fn new(input: SheetInput) -> Result<Self, SheetError> {
         validate_model(&input.model)?;
         validate_tuning(&input.tuning)?;
+        validate_sensors(&input.sensors)?;
         validate_plot(&input.plot)?;
         let derived = derive(&input.model, &input.tuning);
         Ok(Self {
@@ -307,6 +342,7 @@ impl Sheet {
             model: input.model,
             tuning: input.tuning,
             derived,
+            sensors: input.sensors,
             metrics: input.metrics,
             program: input.program,
             benchmark: input.benchmark,
@@ -333,16 +369,23 @@ impl Sheet {
         }
         validate_model(&sheet.model)?;
         validate_tuning(&sheet.tuning)?;
+        validate_sensors(&sheet.sensors)?;
         Ok(sheet)
     }
 
-    /// The export formats by their `format=` name.
+    /// The export formats by their `format=` name (controller code in `LREAL`).
     pub fn render(&self, format: Format) -> String {
+        self.render_with(format, ExportOptions::default())
+    }
+
+    /// [`Sheet::render`] with the controller-code options (`REAL` or `LREAL`).
+    pub fn render_with(&self, format: Format, options: ExportOptions) -> String {
         match format {
             Format::Json => self.to_json(),
             Format::Csv => to_csv(self),
             Format::Html => to_html(self),
-            Format::St => to_structured_text(self),
+            Format::St => to_structured_text_with(self, options),
+            Format::Plcopen => to_plcopen_xml(self, options),
         }
     }
 }
@@ -355,6 +398,8 @@ pub enum Format {
     Csv,
     Html,
     St,
+    /// PLCopen TC6 XML 2.01 of the same function blocks.
+    Plcopen,
 }
 
 impl Format {
@@ -365,7 +410,11 @@ impl Format {
             "csv" => Ok(Self::Csv),
             "html" => Ok(Self::Html),
             "st" => Ok(Self::St),
-            _ => Err(invalid("format", "must be one of json, csv, html, st")),
+            "plcopen" => Ok(Self::Plcopen),
+            _ => Err(invalid(
+                "format",
+                "must be one of json, csv, html, st, plcopen",
+            )),
         }
     }
     /// MIME type of the rendered text.
@@ -375,6 +424,7 @@ impl Format {
             Self::Csv => "text/csv; charset=utf-8",
             Self::Html => "text/html; charset=utf-8",
             Self::St => "text/plain; charset=utf-8",
+            Self::Plcopen => "application/xml",
         }
     }
     /// File extension for downloads.
@@ -384,6 +434,7 @@ impl Format {
             Self::Csv => "csv",
             Self::Html => "html",
             Self::St => "st",
+            Self::Plcopen => "xml",
         }
     }
 }
@@ -486,6 +537,37 @@ fn validate_tuning(t: &MstaTuning) -> Result<(), SheetError> {
         1e-5,
         0.1,
         "a period in s",
+    )
+}
+
+fn validate_sensors(c: &SensorScaling) -> Result<(), SheetError> {
+    check(
+        "sensors.position_m_per_count",
+        c.position_m_per_count,
+        1e-9,
+        1e-2,
+        "a resolution in m per count",
+    )?;
+    check(
+        "sensors.position_offset_m",
+        c.position_offset_m,
+        -100.0,
+        100.0,
+        "a position in m",
+    )?;
+    check(
+        "sensors.pressure_range_pa",
+        c.pressure_range_pa,
+        1e5,
+        1e9,
+        "a pressure in Pa",
+    )?;
+    check(
+        "sensors.spool_volt_full_scale",
+        c.spool_volt_full_scale,
+        0.1,
+        100.0,
+        "a voltage in V",
     )
 }
 

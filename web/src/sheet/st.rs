@@ -1,26 +1,80 @@
-//! IEC 61131-3 Structured Text export: one function block implementing the
-//! active gain compensator (3.39) (SPEC §4.1: μ inside the root, secant gain
-//! of the flow table, positive lower bound) and the M-STA (9.1)–(9.3) with
-//! the sheet's parameters and the valve's flow table.
+//! IEC 61131-3 export of the sheet (issue #13): the function blocks a PLC
+//! runs — the M-STA (9.1)–(9.3) with the active gain compensator (3.39)
+//! ([`msta`]), the PI benchmark (2.100)/(2.101) ([`pi`]) and the scaling of
+//! raw sensor signals to the SI inputs ([`scale`]) — held as a small block
+//! model ([`Block`]) and rendered as Structured Text ([`render_st`]) or as
+//! PLCopen TC6 XML ([`super::plcopen`]).
 //!
-//! The arithmetic mirrors sim-core's `msta` controller with `compensator:
-//! "agc"` step for step (same operation order, so an IEEE-754 LREAL PLC gets
-//! the same numbers); `tests/st_equivalence.rs` runs the emitted text in the
-//! small interpreter of [`interp`] against sim-core on a recorded trajectory
-//! (docs/sheet.md).
+//! The arithmetic mirrors sim-core's controllers step for step (same
+//! operation order, so an IEEE-754 `LREAL` PLC gets the same numbers). The
+//! tests compile the text with matiec's `iec2c`, build the generated C and
+//! compare it with sim-core sample by sample (web/tests/plc_blocks.rs,
+//! docs/sheet.md). Everything emitted is ASCII; identifiers avoid the
+//! standard's keywords and standard function names.
 
-pub mod interp;
+pub mod msta;
+pub mod pi;
+pub mod scale;
 
 use std::fmt::Write;
 
-use super::Sheet;
+use serde::{Deserialize, Serialize};
 
-/// Name of the emitted function block.
-pub const FB_NAME: &str = "FB_HYDROTUNE_MSTA";
+use super::{Sheet, SheetError, invalid};
+
+/// Name of the M-STA function block.
+pub const FB_NAME: &str = msta::NAME;
+
+/// Floating-point type of the emitted blocks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// `LREAL`, IEEE 754 binary64: bit-identical to sim-core.
+    #[default]
+    Lreal,
+    /// `REAL`, IEEE 754 binary32, for PLCs without 64-bit floats.
+    Real,
+}
+
+impl Precision {
+    /// Parse the `precision` query value / CLI option.
+    pub fn parse(s: &str) -> Result<Self, SheetError> {
+        match s {
+            "lreal" => Ok(Self::Lreal),
+            "real" => Ok(Self::Real),
+            _ => Err(invalid("precision", "must be one of lreal, real")),
+        }
+    }
+
+    /// The IEC type name.
+    pub fn type_name(self) -> &'static str {
+        match self {
+            Self::Lreal => "LREAL",
+            Self::Real => "REAL",
+        }
+    }
+
+    /// A literal of this type that reads back as exactly the value the PLC
+    /// stores: the f64 for `LREAL`, the nearest f32 for `REAL`.
+    pub fn lit(self, v: f64) -> String {
+        match self {
+            Self::Lreal => lit(v),
+            Self::Real => lit_f32(v as f32),
+        }
+    }
+}
 
 /// An LREAL literal that round-trips exactly (shortest repr, IEC syntax).
 pub fn lit(v: f64) -> String {
-    let s = format!("{v:?}");
+    iec_number(format!("{v:?}"))
+}
+
+/// A REAL literal: the shortest decimal that reads back as this f32.
+pub fn lit_f32(v: f32) -> String {
+    iec_number(format!("{v:?}"))
+}
+
+fn iec_number(s: String) -> String {
     match s.split_once('e') {
         Some((m, e)) => {
             let m = if m.contains('.') {
@@ -35,249 +89,280 @@ pub fn lit(v: f64) -> String {
     }
 }
 
-/// The function block as Structured Text.
+/// Type of a declared variable; `Float` is `LREAL` or `REAL` by [`Precision`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ty {
+    Float,
+    Bool,
+    Int,
+    Dint,
+    /// `ARRAY[0..n-1] OF` the float type.
+    FloatArray(usize),
+}
+
+/// Initial value of a declared variable.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Init {
+    Float(f64),
+    Int(i64),
+    Bool(bool),
+    FloatArray(Vec<f64>),
+}
+
+/// One declared variable: name, type, optional initial value, and its
+/// meaning with the unit (every input and output states one).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Var {
+    pub name: &'static str,
+    pub ty: Ty,
+    pub init: Option<Init>,
+    pub doc: String,
+}
+
+/// Shorthand for a float variable without initial value.
+pub fn float(name: &'static str, doc: &str) -> Var {
+    Var {
+        name,
+        ty: Ty::Float,
+        init: None,
+        doc: doc.into(),
+    }
+}
+
+/// A float constant.
+pub fn constant(name: &'static str, v: f64, doc: &str) -> Var {
+    Var {
+        name,
+        ty: Ty::Float,
+        init: Some(Init::Float(v)),
+        doc: doc.into(),
+    }
+}
+
+/// A BOOL variable.
+pub fn boolean(name: &'static str, doc: &str) -> Var {
+    Var {
+        name,
+        ty: Ty::Bool,
+        init: None,
+        doc: doc.into(),
+    }
+}
+
+/// The declaration sections of a function block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Section {
+    Input,
+    Output,
+    /// `VAR`: state kept from one call to the next.
+    State,
+    /// `VAR CONSTANT`: the tuned parameters.
+    Constant,
+    /// `VAR_TEMP`: per-call scratch values.
+    Temp,
+}
+
+impl Section {
+    fn keyword(self) -> &'static str {
+        match self {
+            Self::Input => "VAR_INPUT",
+            Self::Output => "VAR_OUTPUT",
+            Self::State => "VAR",
+            Self::Constant => "VAR CONSTANT",
+            Self::Temp => "VAR_TEMP",
+        }
+    }
+}
+
+/// One function block: name, header comment, declarations and body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Block {
+    pub name: &'static str,
+    /// Header text (ASCII, no comment delimiters), one paragraph per line.
+    pub doc: String,
+    pub sections: Vec<(Section, Vec<Var>)>,
+    /// Statements, ST syntax, ASCII.
+    pub body: String,
+    pub precision: Precision,
+}
+
+impl Block {
+    /// Every declared variable with its section.
+    pub fn vars(&self) -> impl Iterator<Item = (Section, &Var)> {
+        self.sections
+            .iter()
+            .flat_map(|(s, vs)| vs.iter().map(move |v| (*s, v)))
+    }
+}
+
+/// Options of the ST / PLCopen export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ExportOptions {
+    pub precision: Precision,
+}
+
+/// The blocks exported for a sheet: the M-STA, the sensor scaling, and the
+/// PI benchmark when the sheet carries a `pi` benchmark.
+pub fn blocks(s: &Sheet, o: ExportOptions) -> Vec<Block> {
+    let mut v = vec![msta::block(s, o.precision), scale::block(s, o.precision)];
+    if let Some(p) = pi::benchmark_params(s) {
+        v.push(pi::block(&p, s.tuning.control_period_s, o.precision));
+    }
+    v
+}
+
+/// The function blocks as Structured Text, `LREAL`.
 pub fn to_structured_text(s: &Sheet) -> String {
+    to_structured_text_with(s, ExportOptions::default())
+}
+
+/// The function blocks as Structured Text with the given options.
+pub fn to_structured_text_with(s: &Sheet, o: ExportOptions) -> String {
     let mut out = String::new();
-    header(&mut out, s);
-    interface(&mut out);
-    constants(&mut out, s);
-    locals(&mut out);
-    out.push_str(BODY);
-    out.push_str("END_FUNCTION_BLOCK\n");
+    let _ = writeln!(out, "(* {} *)", file_header(s, o));
+    for b in blocks(s, o) {
+        out.push('\n');
+        out.push_str(&render_st(&b));
+    }
     out
 }
 
-fn header(out: &mut String, s: &Sheet) {
-    let _ = writeln!(
-        out,
-        "(* {FB_NAME}: M-STA position controller with active gain compensator"
+/// The file's opening comment: what, for which axis, by whom, when.
+pub fn file_header(s: &Sheet, o: ExportOptions) -> String {
+    let mut t = format!(
+        "hydrotune controller code for axis \"{}\", generated by {} on {}.\n",
+        ascii_text(&s.axis_name, 80),
+        ascii_text(&s.provenance.software, 40),
+        ascii_text(&s.provenance.date_utc, 40),
     );
     let _ = writeln!(
-        out,
-        "   for axis \"{}\", generated by {} on {}.",
-        clean(&s.axis_name),
-        s.provenance.software,
-        s.provenance.date_utc
-    );
-    let _ = writeln!(
-        out,
+        t,
         "   Valve: {}. Cylinder: {}.",
-        clean(&s.valve.name),
-        clean(&s.cylinder.name)
+        ascii_text(&s.valve.name, 80),
+        ascii_text(&s.cylinder.name, 80)
     );
-    let _ = writeln!(out, "   Tuned on: {}.", clean(&s.program.description));
     let _ = writeln!(
-        out,
+        t,
+        "   Tuned on: {}.",
+        ascii_text(&s.program.description, 120)
+    );
+    let _ = writeln!(
+        t,
         "   Achieved on the digital twin: RMS error {:.4} mm, max error {:.4} mm.",
         s.metrics.rms_error_m * 1e3,
         s.metrics.max_error_m * 1e3
     );
-    out.push_str(DOC);
+    let _ = write!(
+        t,
+        "   Floating-point type {}{}",
+        o.precision.type_name(),
+        match o.precision {
+            Precision::Lreal => " (IEEE 754 binary64, as sim-core computes).",
+            Precision::Real => concat!(
+                " (IEEE 754 binary32): see docs/sheet.md for what single\n",
+                "   precision does to the closed loop (measured in the twin)."
+            ),
+        }
+    );
+    t
 }
 
-/// Comment text must not close the comment early.
-fn clean(s: &str) -> String {
-    s.replace("*)", "* )").replace("(*", "( *")
+/// One function block as Structured Text.
+pub fn render_st(b: &Block) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "(* {}: {} *)", b.name, b.doc);
+    let _ = writeln!(out, "FUNCTION_BLOCK {}", b.name);
+    for (section, vars) in &b.sections {
+        let _ = writeln!(out, "{}", section.keyword());
+        for v in vars {
+            let _ = writeln!(out, "    {};  (* {} *)", declaration(v, b.precision), v.doc);
+        }
+        out.push_str("END_VAR\n");
+    }
+    out.push_str(&b.body);
+    out.push_str("END_FUNCTION_BLOCK\n");
+    out
 }
 
-const DOC: &str = "
-   Call once per cycle, every T_S seconds (the cycle time the parameters
-   were tuned at; a different cycle time changes the integral and needs
-   re-tuning). Units: SI (m, m/s, Pa gauge); spool position and command
-   normalised to -1 .. +1 (100 %).
-
-   Law (seed eqs. 9.1-9.3, 3.39):
-     E     = X_ACT - X_REF
-     <e>^g = E_UNIT * |E / E_UNIT|^g * sgn(E)
-     U_BAR = V_REF - LAMBDA * <e>^GAMMA_P - ALPHA * INTEG
-     INTEG = sum of <e>^GAMMA_I * T_S while |E| <= DELTA_ISW (held outside
-             the window; a step that would drive a saturated command
-             further into saturation is skipped: anti-windup)
-     G_HAT = max(G_COEFF * SECANT(|XV_ACT|) * ROOT, G_MIN) with
-             G_COEFF = SIGMA*KVA_HAT / (AREA_A*sqrt(SIGMA^2 + MU^3)),
-             ROOT = sqrt(P_S - P_L - MU*P_T) for U_BAR >= 0,
-                    sqrt(MU*P_S + P_L - P_T) for U_BAR < 0, P_L = P_A - MU*P_B,
-             SECANT(a) = f(a)/a of the valve's flow table (slope of the
-             first segment at a = 0),
-             G_MIN = G_MIN_FRACTION*G_COEFF*sqrt(min(1, MU)*max(P_S, P_S_FLOOR))
-     U_V   = limit(-1, U_BAR / G_HAT, +1)
-   Set RESET for one call to clear the integrator (e.g. when the drive is
-   enabled). *)
-FUNCTION_BLOCK FB_HYDROTUNE_MSTA
-";
-
-fn interface(out: &mut String) {
-    out.push_str(
-        "VAR_INPUT
-    X_REF : LREAL;      (* reference position x_R, m *)
-    V_REF : LREAL;      (* reference velocity dx_R/dt, m/s (feed forward) *)
-    X_ACT : LREAL;      (* measured piston position x_P, m *)
-    P_A : LREAL;        (* measured pressure of chamber A (piston side), Pa *)
-    P_B : LREAL;        (* measured pressure of chamber B (rod side), Pa *)
-    P_S : LREAL;        (* measured supply pressure, Pa *)
-    XV_ACT : LREAL;     (* measured spool position, -1 .. +1 *)
-    RESET : BOOL;       (* TRUE: clear integrator and anti-windup memory *)
-END_VAR
-VAR_OUTPUT
-    U_V : LREAL;        (* valve command, -1 .. +1 *)
-    E : LREAL;          (* position error x_P - x_R, m *)
-    U_BAR : LREAL;      (* velocity demand before the compensator, m/s *)
-    G_HAT : LREAL;      (* gain estimate, m/s per unit command *)
-    SATURATED : BOOL;   (* command limited to +-1 in this cycle *)
-END_VAR
-",
-    );
+/// `NAME : TYPE := init` of one variable.
+fn declaration(v: &Var, p: Precision) -> String {
+    let ty = type_text(&v.ty, p);
+    match &v.init {
+        None => format!("{} : {ty}", v.name),
+        Some(i) => format!("{} : {ty} := {}", v.name, init_text(i, p)),
+    }
 }
 
-fn constants(out: &mut String, s: &Sheet) {
-    let (m, t, d) = (&s.model, &s.tuning, &s.derived);
-    let n = m.flow_table.len();
-    out.push_str("VAR CONSTANT\n");
-    let c = |out: &mut String, name: &str, v: f64, doc: &str| {
-        let _ = writeln!(out, "    {name} : LREAL := {};  (* {doc} *)", lit(v));
-    };
-    c(out, "T_S", t.control_period_s, "cycle time, s");
-    c(out, "LAMBDA", d.lambda, "3.5*sqrt(gamma_bar), 1/s");
-    c(out, "ALPHA", d.alpha, "1.1*gamma_bar, 1/s^2");
-    c(out, "GAMMA_P", d.p_exponent, "delta/(delta+1)");
-    c(out, "GAMMA_I", d.i_exponent, "(delta-1)/(delta+1)");
-    c(out, "DELTA_ISW", t.integral_window_m, "integral window, m");
-    c(
-        out,
-        "E_UNIT",
-        t.error_unit_m,
-        "error unit of the power laws, m",
-    );
-    c(
-        out,
-        "KVA_HAT",
-        m.k_va_hat,
-        "valve flow gain per edge, m^3/s/sqrt(Pa)",
-    );
-    c(out, "SIGMA", m.sigma, "K_vB/K_vA");
-    c(out, "AREA_A", m.area_a_m2, "piston area, m^2");
-    c(out, "MU", d.mu, "A_B/A_A");
-    c(out, "P_T", m.tank_pressure_pa, "tank pressure, Pa");
-    c(
-        out,
-        "G_MIN_FRACTION",
-        m.g_min_fraction,
-        "lower bound of G_HAT, fraction",
-    );
-    c(
-        out,
-        "P_S_FLOOR",
-        m.p_s_floor_pa,
-        "supply floor in the lower bound, Pa",
-    );
-    let _ = writeln!(
-        out,
-        "    N_FLOW : INT := {n};  (* points of the flow table *)"
-    );
-    let us: Vec<String> = m.flow_table.iter().map(|p| lit(p.0)).collect();
-    let fs: Vec<String> = m.flow_table.iter().map(|p| lit(p.1)).collect();
-    let _ = writeln!(
-        out,
-        "    FLOW_U : ARRAY[0..{}] OF LREAL := [{}];  (* command, 0 .. 1 *)",
-        n - 1,
-        us.join(", ")
-    );
-    let _ = writeln!(
-        out,
-        "    FLOW_F : ARRAY[0..{}] OF LREAL := [{}];  (* flow fraction, 0 .. 1 *)",
-        n - 1,
-        fs.join(", ")
-    );
-    out.push_str("END_VAR\n");
+/// The IEC type of a declaration.
+pub fn type_text(t: &Ty, p: Precision) -> String {
+    match t {
+        Ty::Float => p.type_name().into(),
+        Ty::Bool => "BOOL".into(),
+        Ty::Int => "INT".into(),
+        Ty::Dint => "DINT".into(),
+        Ty::FloatArray(n) => format!("ARRAY[0..{}] OF {}", n - 1, p.type_name()),
+    }
 }
 
-fn locals(out: &mut String) {
-    out.push_str(
-        "VAR
-    INTEG : LREAL := 0.0;     (* switching integral of <e>^GAMMA_I, m*s *)
-    SAT_PREV : LREAL := 0.0;  (* sign of last cycle's saturation, 0 if none *)
-    EN : LREAL;
-    EP : LREAL;
-    EI : LREAL;
-    D : LREAL;
-    A : LREAL;
-    FA : LREAL;
-    SECANT : LREAL;
-    P_L : LREAL;
-    RAD : LREAL;
-    G_COEFF : LREAL;
-    G_MIN : LREAL;
-    RAW : LREAL;
-    I : INT;
-END_VAR
-",
-    );
+/// The literal text of an initial value.
+pub fn init_text(i: &Init, p: Precision) -> String {
+    match i {
+        Init::Float(v) => p.lit(*v),
+        Init::Int(v) => v.to_string(),
+        Init::Bool(b) => if *b { "TRUE" } else { "FALSE" }.into(),
+        Init::FloatArray(vs) => {
+            let items: Vec<String> = vs.iter().map(|v| p.lit(*v)).collect();
+            format!("[{}]", items.join(", "))
+        }
+    }
 }
 
-/// The body; every line corresponds to a line of sim-core's controller.
-const BODY: &str = "
-IF RESET THEN
-    INTEG := 0.0;
-    SAT_PREV := 0.0;
-END_IF;
-
-(* power laws on the normalised error, SPEC 2 *)
-E := X_ACT - X_REF;
-IF E = 0.0 THEN
-    EP := 0.0;
-    EI := 0.0;
-ELSE
-    EN := ABS(E) / E_UNIT;
-    EP := E_UNIT * EXPT(EN, GAMMA_P);
-    EI := E_UNIT * EXPT(EN, GAMMA_I);
-    IF E < 0.0 THEN
-        EP := -EP;
-        EI := -EI;
-    END_IF;
-END_IF;
-
-(* switching integrator (9.3) with conditional-integration anti-windup *)
-D := EI * T_S;
-IF ABS(E) <= DELTA_ISW AND SAT_PREV * D >= 0.0 THEN
-    INTEG := INTEG + D;
-END_IF;
-U_BAR := V_REF - LAMBDA * EP - ALPHA * INTEG;
-
-(* secant gain f(a)/a of the flow table at the measured spool position *)
-A := MIN(ABS(XV_ACT), 1.0);
-IF A < 1.0E-9 THEN
-    SECANT := FLOW_F[1] / FLOW_U[1];
-ELSE
-    I := 1;
-    WHILE I < N_FLOW - 1 AND FLOW_U[I] < A DO
-        I := I + 1;
-    END_WHILE;
-    FA := FLOW_F[I - 1] + (FLOW_F[I] - FLOW_F[I - 1]) * (A - FLOW_U[I - 1]) / (FLOW_U[I] - FLOW_U[I - 1]);
-    SECANT := FA / A;
-END_IF;
-
-(* gain estimate (3.39), branch by the sign of the demand *)
-G_COEFF := SIGMA * KVA_HAT / (AREA_A * SQRT(SIGMA * SIGMA + MU * MU * MU));
-P_L := P_A - MU * P_B;
-IF U_BAR >= 0.0 THEN
-    RAD := P_S - P_L - MU * P_T;
-ELSE
-    RAD := MU * P_S + P_L - P_T;
-END_IF;
-G_MIN := G_MIN_FRACTION * G_COEFF * SQRT(MIN(1.0, MU) * MAX(P_S, P_S_FLOOR));
-G_HAT := MAX(G_COEFF * SECANT * SQRT(MAX(RAD, 0.0)), G_MIN);
-
-(* compensator (3.30) and output limit *)
-RAW := U_BAR / G_HAT;
-IF RAW > 1.0 THEN
-    SAT_PREV := 1.0;
-    U_V := 1.0;
-ELSIF RAW < -1.0 THEN
-    SAT_PREV := -1.0;
-    U_V := -1.0;
-ELSE
-    SAT_PREV := 0.0;
-    U_V := RAW;
-END_IF;
-SATURATED := SAT_PREV <> 0.0;
-";
+/// User text made safe for an IEC comment and plain ASCII: common symbols
+/// spelled out (`cm²` → `cm2`, `µ` → `u`, `↔` → `<->`), anything else
+/// outside printable ASCII dropped, comment delimiters broken up, at most
+/// `max` characters.
+pub fn ascii_text(s: &str, max: usize) -> String {
+    let mut out = String::new();
+    for c in s.chars() {
+        let mapped: &str = match c {
+            ' '..='~' => {
+                out.push(c);
+                continue;
+            }
+            '²' => "2",
+            '³' => "3",
+            'µ' | 'μ' => "u",
+            'Ø' | 'ø' | '⌀' => "D",
+            '°' => "deg",
+            '±' => "+-",
+            '·' | '×' => "*",
+            '–' | '—' | '−' => "-",
+            '↔' => "<->",
+            '→' => "->",
+            '≤' => "<=",
+            '≥' => ">=",
+            '…' => "...",
+            'Δ' | 'δ' => "d",
+            'ä' => "ae",
+            'ö' => "oe",
+            'ü' => "ue",
+            'Ä' => "Ae",
+            'Ö' => "Oe",
+            'Ü' => "Ue",
+            'ß' => "ss",
+            'é' | 'è' | 'ê' => "e",
+            'á' | 'à' | 'å' => "a",
+            'æ' => "ae",
+            '\t' | '\n' | '\r' => " ",
+            _ => "",
+        };
+        out.push_str(mapped);
+    }
+    // A comment must not be closed or nested early.
+    let mut safe = out.replace("(*", "( *").replace("*)", "* )");
+    if safe.len() > max {
+        safe.truncate(max);
+        safe.push_str("...");
+    }
+    safe
+}

@@ -30,6 +30,7 @@ pub(crate) fn sample_input() -> SheetInput {
             facts: vec![],
             sources: vec!["Schmidt 2013, Table A.2".into()],
         },
+        sensors: SensorScaling::default(),
         model: DriveModel {
             k_va_hat: 100.0 / 60_000.0 / (5.0e5f64).sqrt(),
             sigma: 0.5,
@@ -300,22 +301,41 @@ fn html_is_escaped_and_has_both_plots() {
 }
 
 #[test]
-fn structured_text_parses_and_carries_the_parameters() {
+fn structured_text_carries_the_parameters_in_ascii() {
     let sheet = Sheet::new(sample_input()).unwrap();
     let st = to_structured_text(&sheet);
-    let fb = st::interp::FunctionBlock::parse(&st).expect("emitted ST parses");
-    assert_eq!(fb.name, st::FB_NAME);
-    assert_eq!(fb.get_num("LAMBDA").unwrap(), sheet.derived.lambda);
-    assert_eq!(fb.get_num("KVA_HAT").unwrap(), sheet.model.k_va_hat);
-    assert_eq!(fb.get_num("T_S").unwrap(), 1e-3);
-    let inputs = fb.names(st::interp::Section::Input);
-    assert_eq!(
-        inputs,
-        [
-            "P_A", "P_B", "P_S", "RESET", "V_REF", "XV_ACT", "X_ACT", "X_REF"
-        ]
-    );
+    assert!(st.contains("FUNCTION_BLOCK FB_HYDROTUNE_MSTA\n"));
+    assert!(st.contains(&format!(
+        "LAMBDA : LREAL := {};",
+        st::lit(sheet.derived.lambda)
+    )));
+    assert!(st.contains(&format!(
+        "KVA_HAT : LREAL := {};",
+        st::lit(sheet.model.k_va_hat)
+    )));
+    assert!(st.contains("T_S : LREAL := 0.001;"));
+    // The cylinder's "Ø127/ø71" and the user's quotes survive as ASCII.
     assert!(st.contains("Rexroth 4WRTE 10 V1-100L"));
+    assert!(st.contains("D127/D71"), "{st}");
+    assert!(st.is_ascii());
+    let real = to_structured_text_with(
+        &sheet,
+        ExportOptions {
+            precision: Precision::Real,
+        },
+    );
+    assert!(real.is_ascii() && !real.contains("LREAL"));
+    assert!(real.contains(&format!(
+        "LAMBDA : REAL := {};",
+        st::lit_f32(sheet.derived.lambda as f32)
+    )));
+}
+
+#[test]
+fn comment_text_is_ascii_and_cannot_close_the_comment() {
+    let s = st::ascii_text("A_A = 127 cm² (* x *) µm ↔ 5 bar\u{7}\u{1F600}", 200);
+    assert_eq!(s, "A_A = 127 cm2 ( * x * ) um <-> 5 bar");
+    assert_eq!(st::ascii_text(&"x".repeat(300), 80).len(), 83);
 }
 
 #[test]

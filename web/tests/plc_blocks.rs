@@ -1,0 +1,863 @@
+//! The exported PLC code judged by a real IEC 61131-3 compiler (issue #13):
+//! every function block of the sheet is compiled with matiec's `iec2c`, the
+//! generated C is built with `gcc -std=gnu11 -ffp-contract=off` together
+//! with a driver (tests/plc/mod.rs) and fed, sample by sample, the sensor
+//! inputs of recorded closed-loop runs of sim-core (the trace's position
+//! quantised as the sensor does; a zero-initialised instance). Its valve
+//! command is compared with the one sim-core's controller gave on those
+//! inputs: bit-identical for `LREAL`, and for `REAL` against sim-core's
+//! binary32 model of the block (`sim_core::control::single`).
+//!
+//! Deliberately broken variants (a reserved name, a changed constant) show
+//! that the compiler and the comparison can fail. Run with
+//! `-- --nocapture` to see the samples compared and the worst differences.
+
+mod plc;
+
+use plc::{BlockSpec, Driver, Matiec, msta_spec, pi_spec, scale_spec, worst_difference};
+use serde_json::{Value, json};
+use sim_core::control::single::{MstaConstants, MstaF32, PiF32};
+use sim_core::control::{
+    Compensator, ControllerConfig, DriveModel as CoreDrive, GainCompensator, Measurement,
+    ReferenceSample,
+};
+use sim_core::params::FlowCurve;
+use sim_core::{RunOptions, RunResult, Sample, Scenario};
+use web::sheet::{self, ExportOptions, Precision, Sheet};
+
+const LREAL: ExportOptions = ExportOptions {
+    precision: Precision::Lreal,
+};
+const REAL: ExportOptions = ExportOptions {
+    precision: Precision::Real,
+};
+
+// ---------- recorded runs ----------
+
+/// A preset scenario with another controller; sensors without noise (so
+/// the trace's true pressures and spool position are what the controller
+/// measured) but with the preset's position quantisation.
+fn scenario(preset: &str, controller: Option<Value>) -> Scenario {
+    let mut doc = sim_core::presets::scenario_document(preset).expect("preset");
+    if let Some(c) = controller {
+        doc["controller"] = c;
+    }
+    let q = doc["axis"]["sensors"]["position_resolution_m"].clone();
+    doc["axis"]["sensors"] = json!({
+        "position_resolution_m": q, "position_noise_m": 0.0, "pressure_noise_pa": 0.0,
+        "spool_noise": 0.0, "seed": 1
+    });
+    Scenario::from_value(doc, &sim_core::NoCatalog).expect("valid scenario")
+}
+
+fn msta(gamma_bar: f64, delta: f64, window_m: f64) -> Value {
+    json!({"kind": "msta", "gamma_bar": gamma_bar, "delta": delta,
+           "integral_window_m": window_m, "error_unit_m": 0.001, "compensator": "agc"})
+}
+
+fn record(s: &Scenario) -> RunResult {
+    let r = sim_core::run(s, &RunOptions::default()).expect("runs");
+    assert!(!r.trace_truncated && r.trace.len() == s.sim.steps());
+    r
+}
+
+/// The sheet of an M-STA scenario (with a PI benchmark, if given).
+fn sheet_of(s: &Scenario, run: &RunResult, benchmark: Option<&ControllerConfig>) -> Sheet {
+    let metrics = serde_json::to_value(&run.metrics).expect("metrics");
+    let ctx = sheet::Context {
+        benchmark: benchmark.map(|c| sheet::Benchmark {
+            controller: serde_json::to_value(c).expect("config"),
+            metrics: sheet::Metrics::default(),
+        }),
+        date_utc: Some("2026-01-01T00:00:00Z".into()),
+        ..Default::default()
+    };
+    let input = sheet::sheet_input(s, &metrics, &run.trace, ctx).expect("sheet input");
+    Sheet::new(input).expect("valid sheet")
+}
+
+/// The position sensor's quantisation (sim-core plant/sensors.rs).
+fn quantise(x: f64, q: f64) -> f64 {
+    if q > 0.0 { (x / q).round() * q } else { x }
+}
+
+fn measurement(x: &Sample, q: f64) -> Measurement {
+    Measurement {
+        t_s: x.t_s,
+        x_m: quantise(x.x_m, q),
+        p_a_pa: x.p_a_pa,
+        p_b_pa: x.p_b_pa,
+        p_s_pa: x.p_s_pa,
+        x_v: x.x_v,
+    }
+}
+
+fn reference(x: &Sample) -> ReferenceSample {
+    ReferenceSample {
+        x_m: x.x_ref_m,
+        v_m_s: x.v_ref_m_s,
+        a_m_s2: 0.0,
+    }
+}
+
+/// Driver rows for `FB_HYDROTUNE_MSTA` (see [`msta_spec`]).
+fn msta_row(m: &Measurement, r: &ReferenceSample, reset: bool) -> Vec<f64> {
+    vec![
+        r.x_m,
+        r.v_m_s,
+        m.x_m,
+        m.p_a_pa,
+        m.p_b_pa,
+        m.p_s_pa,
+        m.x_v,
+        f64::from(u8::from(reset)),
+    ]
+}
+
+/// Driver rows for `FB_HYDROTUNE_PI` (see [`pi_spec`]).
+fn pi_row(m: &Measurement, r: &ReferenceSample, reset: bool) -> Vec<f64> {
+    vec![r.x_m, r.v_m_s, m.x_m, f64::from(u8::from(reset))]
+}
+
+fn trace_rows(
+    run: &RunResult,
+    q: f64,
+    row: fn(&Measurement, &ReferenceSample, bool) -> Vec<f64>,
+) -> Vec<Vec<f64>> {
+    run.trace
+        .iter()
+        .map(|x| row(&measurement(x, q), &reference(x), false))
+        .collect()
+}
+
+fn column(rows: &[Vec<f64>], i: usize) -> Vec<f64> {
+    rows.iter().map(|r| r[i]).collect()
+}
+
+fn build(m: &Matiec, text: &str, spec: &BlockSpec, o: ExportOptions) -> Driver {
+    m.driver(text, spec, o.precision == Precision::Real)
+        .unwrap_or_else(|e| panic!("{}: {e}", spec.name))
+}
+
+/// The recorded M-STA runs the LREAL block is judged on.
+fn msta_cases() -> Vec<(&'static str, Scenario)> {
+    vec![
+        ("axis 2 TC1, preset M-STA", scenario("axis2_tc1_msta", None)),
+        (
+            "axis 2 TC2",
+            scenario("axis2_tc2", Some(msta(4.0, 8.0, 2e-4))),
+        ),
+        (
+            "axis 3 TC3",
+            scenario("axis3_tc3", Some(msta(9.0, 8.0, 2e-4))),
+        ),
+        (
+            "axis 2 TC1, delta 2, window 1 mm",
+            scenario("axis2_tc1", Some(msta(4.0, 2.0, 1e-3))),
+        ),
+        (
+            "axis 3 TC3, delta 30, no window",
+            scenario("axis3_tc3", Some(msta(6.0, 30.0, 0.0))),
+        ),
+    ]
+}
+
+#[test]
+fn msta_lreal_is_bit_identical_to_sim_core_on_recorded_runs() {
+    let Some(m) = Matiec::find() else { return };
+    println!("compiler: {}", m.version());
+    let (mut samples, mut worst_all) = (0, 0.0f64);
+    for (label, s) in msta_cases() {
+        let run = record(&s);
+        let sheet = sheet_of(&s, &run, None);
+        let q = s.plant.sensors.position_resolution_m;
+        let driver = build(&m, &sheet::to_structured_text(&sheet), &msta_spec(), LREAL);
+        let out = driver.run(&trace_rows(&run, q, msta_row));
+        let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+        let (worst, at) = worst_difference(&column(&out, 0), &recorded);
+        let saturated = out.iter().filter(|r| r[4] == 1.0).count();
+        println!(
+            "M-STA LREAL {label}: {} samples, worst |du| = {worst:e} (sample {at}), {saturated} saturated",
+            run.trace.len()
+        );
+        assert!(
+            worst == 0.0,
+            "{label}: worst |du| = {worst:e} at sample {at}"
+        );
+        samples += run.trace.len();
+        worst_all = worst_all.max(worst);
+    }
+    println!("M-STA LREAL total: {samples} samples, worst |du| = {worst_all:e}");
+}
+
+#[test]
+fn msta_reset_clears_the_integrator_like_a_fresh_controller() {
+    let Some(m) = Matiec::find() else { return };
+    let s = scenario("axis2_tc1_msta", None);
+    let run = record(&s);
+    let sheet = sheet_of(&s, &run, None);
+    let q = s.plant.sensors.position_resolution_m;
+    // Reset in a dwell after the first stroke, where the integral is non-zero.
+    let k = run
+        .trace
+        .iter()
+        .position(|x| x.t_s >= 5.0)
+        .expect("trace reaches 5 s");
+    let mut rows = trace_rows(&run, q, msta_row);
+    rows[k][7] = 1.0;
+    let out = build(&m, &sheet::to_structured_text(&sheet), &msta_spec(), LREAL).run(&rows);
+    // Expected: the recorded commands up to k, then a new sim-core
+    // controller (zero state) on the same measurements.
+    let drive = CoreDrive::from_plant(&s.plant);
+    let mut fresh = s.controller.build(&drive).expect("builds");
+    let dt = s.sim.control_period_s;
+    let mut expected: Vec<f64> = run.trace[..k].iter().map(|x| x.u).collect();
+    for x in &run.trace[k..] {
+        expected.push(fresh.update(&measurement(x, q), &reference(x), dt));
+    }
+    let (worst, at) = worst_difference(&column(&out, 0), &expected);
+    let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+    let (effect, _) = worst_difference(&expected, &recorded);
+    println!(
+        "M-STA RESET at sample {k}: {} samples, worst |du| = {worst:e}; the reset changed u by up to {effect:e}",
+        rows.len()
+    );
+    assert!(worst == 0.0, "worst |du| = {worst:e} at {at}");
+    assert!(
+        effect > 1e-6,
+        "the reset had no visible effect ({effect:e})"
+    );
+}
+
+#[test]
+fn a_reserved_name_is_rejected_by_the_compiler() {
+    let Some(m) = Matiec::find() else { return };
+    let s = scenario("axis2_tc1_msta", None);
+    let run = record(&s);
+    let text = sheet::to_structured_text(&sheet_of(&s, &run, None));
+    m.compile(&text).expect("the exported text compiles");
+    // The old export's mistake: a local named EN (the implicit enable input).
+    let broken = text.replace("E_NORM", "EN");
+    let err = m
+        .compile(&broken)
+        .expect_err("EN as a variable must be rejected");
+    println!(
+        "iec2c on a local named EN: {}",
+        err.lines().nth(1).unwrap_or("")
+    );
+    assert!(err.to_ascii_lowercase().contains("error"), "{err}");
+}
+
+#[test]
+fn a_changed_constant_fails_the_comparison() {
+    let Some(m) = Matiec::find() else { return };
+    let s = scenario("axis2_tc1_msta", None);
+    let run = record(&s);
+    let sheet = sheet_of(&s, &run, None);
+    let text = sheet::to_structured_text(&sheet);
+    let lambda = format!(
+        "LAMBDA : LREAL := {};",
+        sheet::st::lit(sheet.derived.lambda)
+    );
+    assert!(text.contains(&lambda));
+    let changed = format!(
+        "LAMBDA : LREAL := {};",
+        sheet::st::lit(sheet.derived.lambda * 1.0001)
+    );
+    let broken = text.replace(&lambda, &changed);
+    let q = s.plant.sensors.position_resolution_m;
+    let out = build(&m, &broken, &msta_spec(), LREAL).run(&trace_rows(&run, q, msta_row));
+    let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+    let (worst, _) = worst_difference(&column(&out, 0), &recorded);
+    println!("lambda changed by 1e-4 (relative): worst |du| = {worst:e}");
+    assert!(worst > 1e-9, "the comparison did not notice: {worst:e}");
+}
+
+// ---------- synthetic loops: every branch of the M-STA block ----------
+
+const DT: f64 = 1e-3;
+
+fn synthetic_sheet(table: &[(f64, f64)], tuning: sheet::MstaTuning) -> Sheet {
+    let model = sheet::DriveModel {
+        k_va_hat: 100.0 / 60_000.0 / 5.0e5f64.sqrt(),
+        sigma: 0.5,
+        area_a_m2: 0.0127,
+        area_b_m2: 0.0096,
+        supply_pressure_pa: 1.6e7,
+        tank_pressure_pa: 3.0e5,
+        flow_table: table.to_vec(),
+        g_min_fraction: sheet::DEFAULT_G_MIN_FRACTION,
+        p_s_floor_pa: sheet::DEFAULT_P_S_FLOOR_PA,
+    };
+    let input = sheet::SheetInput {
+        axis_name: "equivalence test".into(),
+        valve: sheet::Component {
+            name: "test valve".into(),
+            ..Default::default()
+        },
+        cylinder: sheet::Component {
+            name: "test cylinder".into(),
+            ..Default::default()
+        },
+        model,
+        tuning,
+        sensors: sheet::SensorScaling::default(),
+        metrics: sheet::Metrics::default(),
+        program: sheet::Program {
+            description: "synthetic".into(),
+            reference: Value::Null,
+            duration_s: 0.0,
+        },
+        benchmark: None,
+        robustness: None,
+        choices: vec![],
+        plot: sheet::PlotTrace::default(),
+        log: vec![],
+        provenance: sheet::Provenance {
+            software: sheet::software_version(),
+            date_utc: "test".into(),
+            session_id: None,
+            session_name: None,
+            model_notes: vec![],
+        },
+    };
+    Sheet::new(input).expect("valid sheet")
+}
+
+fn synthetic_drive(s: &Sheet) -> CoreDrive {
+    CoreDrive {
+        k_va_hat: s.model.k_va_hat,
+        sigma: s.model.sigma,
+        area_a_m2: s.model.area_a_m2,
+        mu: s.model.area_b_m2 / s.model.area_a_m2,
+        flow_curve: FlowCurve {
+            points: s.model.flow_table.clone(),
+        },
+        tank_pressure_pa: s.model.tank_pressure_pa,
+    }
+}
+
+/// Smooth out-and-back reference with dwells; a fast stroke saturates the valve.
+fn synthetic_reference(t: f64) -> ReferenceSample {
+    let seg = |t0: f64, dur: f64, from: f64, to: f64| -> Option<ReferenceSample> {
+        if !(t0..t0 + dur).contains(&t) {
+            return None;
+        }
+        let w = std::f64::consts::PI / dur;
+        let s = (t - t0) * w;
+        Some(ReferenceSample {
+            x_m: from + (to - from) * (1.0 - s.cos()) / 2.0,
+            v_m_s: (to - from) * w * s.sin() / 2.0,
+            a_m_s2: (to - from) * w * w * s.cos() / 2.0,
+        })
+    };
+    let hold = |x: f64| ReferenceSample {
+        x_m: x,
+        v_m_s: 0.0,
+        a_m_s2: 0.0,
+    };
+    seg(0.5, 1.5, 0.10, 0.40)
+        .or_else(|| seg(3.0, 0.3, 0.40, 0.20)) // faster than the valve can follow
+        .or_else(|| seg(4.5, 2.0, 0.20, 0.10))
+        .unwrap_or_else(|| {
+            hold(if t < 0.5 {
+                0.10
+            } else if t < 3.0 {
+                0.40
+            } else if t < 4.5 {
+                0.20
+            } else {
+                0.10
+            })
+        })
+}
+
+/// One synthetic closed loop with sim-core's controller in charge (a
+/// delayed first-order spool, an integrating cylinder, wandering pressures
+/// and a stretch with P_A above P_S): the measurements, references, the
+/// commands, and which samples stalled.
+struct Synthetic {
+    inputs: Vec<(Measurement, ReferenceSample)>,
+    u: Vec<f64>,
+    stall: Vec<bool>,
+}
+
+fn synthetic_loop(s: &Sheet, steps: usize) -> Synthetic {
+    let t = &s.tuning;
+    let config = ControllerConfig::Msta {
+        gamma_bar: t.gamma_bar,
+        delta: t.delta,
+        integral_window_m: t.integral_window_m,
+        error_unit_m: t.error_unit_m,
+        compensator: Compensator::Agc,
+    };
+    let mut ctrl = config.build(&synthetic_drive(s)).expect("builds");
+    let curve = FlowCurve {
+        points: s.model.flow_table.clone(),
+    };
+    let (mut x, mut xv) = (0.1f64, 0.0);
+    let mut delay = std::collections::VecDeque::from(vec![0.0; 8]);
+    let mut out = Synthetic {
+        inputs: vec![],
+        u: vec![],
+        stall: vec![],
+    };
+    for k in 0..steps {
+        let t = k as f64 * DT;
+        let r = synthetic_reference(t);
+        let p_s = 1.6e7 + 4e5 * (7.0 * t).sin();
+        let stall = (5.0..5.3).contains(&t);
+        let p_a = if stall {
+            p_s + 1e5
+        } else {
+            8e6 + 3e6 * (1.3 * t).sin()
+        };
+        let m = Measurement {
+            t_s: t,
+            // Quantised position (1 µm, written so the dwells' reference
+            // values are hit exactly): exact zero errors occur there.
+            x_m: (x * 1e6).round() / 1e6,
+            p_a_pa: p_a,
+            p_b_pa: 5e6 + 2e6 * (0.9 * t).cos(),
+            p_s_pa: p_s,
+            x_v: xv,
+        };
+        let u = ctrl.update(&m, &r, DT);
+        out.inputs.push((m, r));
+        out.u.push(u);
+        out.stall.push(stall);
+        delay.push_back(u);
+        let u_del = delay.pop_front().unwrap_or(0.0);
+        xv += (u_del - xv) * DT / 0.03;
+        x += 0.25 * sim_core::control::flow::eval(&curve, xv) * DT;
+    }
+    out
+}
+
+/// Runs the synthetic loop through the compiled block and counts the
+/// branches the C code went through.
+fn synthetic_case(m: &Matiec, table: &[(f64, f64)], tuning: sheet::MstaTuning) -> [usize; 8] {
+    let s = synthetic_sheet(table, tuning);
+    let run = synthetic_loop(&s, 7000);
+    let rows: Vec<Vec<f64>> = run
+        .inputs
+        .iter()
+        .map(|(m, r)| msta_row(m, r, false))
+        .collect();
+    let out = build(m, &sheet::to_structured_text(&s), &msta_spec(), LREAL).run(&rows);
+    let (worst, at) = worst_difference(&column(&out, 0), &run.u);
+    let agc = GainCompensator::new(&synthetic_drive(&s), Compensator::Agc);
+    let mut c = [0usize; 8];
+    for (k, ((meas, _), o)) in run.inputs.iter().zip(&out).enumerate() {
+        let (u, e, g_hat) = (o[0], o[1], o[3]);
+        c[0] += usize::from(u >= 1.0);
+        c[1] += usize::from(u <= -1.0);
+        c[2] += usize::from(e.abs() <= tuning.integral_window_m);
+        c[3] += usize::from(e.abs() > tuning.integral_window_m);
+        c[4] +=
+            usize::from(meas.x_v.abs() > 0.0 && meas.x_v.abs() < table[1].0 && table[1].1 == 0.0);
+        c[5] += usize::from(meas.x_v.abs() < 1e-9);
+        c[6] += usize::from(
+            g_hat == agc.lower_bound(meas) && (run.stall[k] || meas.x_v.abs() < table[1].0),
+        );
+        c[7] += usize::from(e == 0.0);
+    }
+    println!(
+        "M-STA LREAL synthetic {} points: {} samples, worst |du| = {worst:e}; sat+ sat- in out deadband zero-spool lower-bound zero-error = {c:?}",
+        table.len(),
+        rows.len()
+    );
+    assert!(worst == 0.0, "worst |du| = {worst:e} at {at}");
+    c
+}
+
+#[test]
+fn msta_lreal_covers_every_branch_on_synthetic_loops() {
+    let Some(m) = Matiec::find() else { return };
+    let deadband = [(0.0, 0.0), (0.05, 0.0), (0.4, 0.3), (1.0, 1.0)];
+    let c = synthetic_case(
+        &m,
+        &deadband,
+        sheet::MstaTuning {
+            gamma_bar: 30.0,
+            delta: 8.0,
+            integral_window_m: 5e-4,
+            error_unit_m: 1e-3,
+            control_period_s: DT,
+        },
+    );
+    assert!(c.iter().all(|n| *n > 0), "a branch was never taken: {c:?}");
+    let c = synthetic_case(
+        &m,
+        &[(0.0, 0.0), (1.0, 1.0)],
+        sheet::MstaTuning {
+            gamma_bar: 4.0,
+            delta: 100.0,
+            integral_window_m: 2e-4,
+            error_unit_m: 1e-3,
+            control_period_s: DT,
+        },
+    );
+    assert!(c[2] > 0 && c[3] > 0, "{c:?}");
+}
+
+// ---------- the PI benchmark ----------
+
+fn pi_cases() -> Vec<(&'static str, &'static str, Scenario)> {
+    vec![
+        ("axis 2 TC1", "axis2_tc1", scenario("axis2_tc1", None)),
+        ("axis 2 TC2", "axis2_tc2", scenario("axis2_tc2", None)),
+        ("axis 3 TC3", "axis3_tc3", scenario("axis3_tc3", None)),
+    ]
+}
+
+/// The sheet exporting `pi` (a PI scenario's controller) as the benchmark.
+fn pi_sheet(preset: &str, pi: &Scenario, run: &RunResult) -> Sheet {
+    let tuned = scenario(preset, Some(msta(4.0, 8.0, 2e-4)));
+    sheet_of(&tuned, run, Some(&pi.controller))
+}
+
+#[test]
+fn pi_lreal_is_bit_identical_to_sim_core_on_recorded_runs() {
+    let Some(m) = Matiec::find() else { return };
+    let (mut samples, mut worst_all) = (0, 0.0f64);
+    for (label, preset, s) in pi_cases() {
+        let run = record(&s);
+        let sheet = pi_sheet(preset, &s, &run);
+        let text = sheet::to_structured_text(&sheet);
+        assert!(text.contains("FUNCTION_BLOCK FB_HYDROTUNE_PI"));
+        let q = s.plant.sensors.position_resolution_m;
+        let out = build(&m, &text, &pi_spec(), LREAL).run(&trace_rows(&run, q, pi_row));
+        let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+        let (worst, at) = worst_difference(&column(&out, 0), &recorded);
+        println!(
+            "PI LREAL {label}: {} samples, worst |du| = {worst:e}",
+            run.trace.len()
+        );
+        assert!(worst == 0.0, "{label}: worst |du| = {worst:e} at {at}");
+        samples += run.trace.len();
+        worst_all = worst_all.max(worst);
+    }
+    println!("PI LREAL total: {samples} samples, worst |du| = {worst_all:e}");
+}
+
+#[test]
+fn pi_reset_and_a_changed_gain_are_seen() {
+    let Some(m) = Matiec::find() else { return };
+    let s = scenario("axis2_tc1", None);
+    let run = record(&s);
+    let sheet = pi_sheet("axis2_tc1", &s, &run);
+    let text = sheet::to_structured_text(&sheet);
+    let q = s.plant.sensors.position_resolution_m;
+    let mut rows = trace_rows(&run, q, pi_row);
+    let k = run.trace.iter().position(|x| x.t_s >= 5.0).expect("5 s");
+    rows[k][3] = 1.0;
+    let out = build(&m, &text, &pi_spec(), LREAL).run(&rows);
+    let mut fresh = s
+        .controller
+        .build(&CoreDrive::from_plant(&s.plant))
+        .expect("builds");
+    let mut expected: Vec<f64> = run.trace[..k].iter().map(|x| x.u).collect();
+    for x in &run.trace[k..] {
+        expected.push(fresh.update(&measurement(x, q), &reference(x), s.sim.control_period_s));
+    }
+    let (worst, at) = worst_difference(&column(&out, 0), &expected);
+    assert!(worst == 0.0, "RESET: worst |du| = {worst:e} at {at}");
+    let ControllerConfig::Pi { kp, .. } = s.controller else {
+        panic!("PI preset")
+    };
+    let broken = text.replace(
+        &format!("KP : LREAL := {};", sheet::st::lit(kp)),
+        &format!("KP : LREAL := {};", sheet::st::lit(kp * 1.001)),
+    );
+    assert_ne!(broken, text);
+    let out = build(&m, &broken, &pi_spec(), LREAL).run(&trace_rows(&run, q, pi_row));
+    let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+    let (worst, _) = worst_difference(&column(&out, 0), &recorded);
+    println!("PI with K_p changed by 1e-3 (relative): worst |du| = {worst:e}");
+    assert!(worst > 1e-9, "the comparison did not notice: {worst:e}");
+}
+
+// ---------- REAL (32-bit PLCs) ----------
+
+#[test]
+fn real_blocks_match_sim_cores_binary32_model() {
+    let Some(m) = Matiec::find() else { return };
+    let mut cases = 0;
+    for (label, s) in msta_cases().into_iter().take(3) {
+        let run = record(&s);
+        let sheet = sheet_of(&s, &run, None);
+        let text = sheet::to_structured_text_with(&sheet, REAL);
+        let q = s.plant.sensors.position_resolution_m;
+        let out = build(&m, &text, &msta_spec(), REAL).run(&trace_rows(&run, q, msta_row));
+        let t = &sheet.tuning;
+        let mut model = MstaF32::new(
+            MstaConstants {
+                gamma_bar: t.gamma_bar,
+                delta: t.delta,
+                integral_window_m: t.integral_window_m,
+                error_unit_m: t.error_unit_m,
+                period_s: t.control_period_s,
+            },
+            &CoreDrive::from_plant(&s.plant),
+        );
+        let f32_u: Vec<f64> = run
+            .trace
+            .iter()
+            .map(|x| model.call(&measurement(x, q), &reference(x)) as f64)
+            .collect();
+        let (worst, at) = worst_difference(&column(&out, 0), &f32_u);
+        let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+        let (vs_f64, _) = worst_difference(&column(&out, 0), &recorded);
+        println!(
+            "M-STA REAL {label}: {} samples, worst |du| vs the binary32 model = {worst:e}, vs sim-core's f64 = {vs_f64:e}",
+            run.trace.len()
+        );
+        assert!(worst == 0.0, "{label}: worst |du| = {worst:e} at {at}");
+        assert!(vs_f64 > 0.0, "REAL should round somewhere");
+        cases += 1;
+    }
+    for (label, preset, s) in pi_cases() {
+        let run = record(&s);
+        let sheet = pi_sheet(preset, &s, &run);
+        let text = sheet::to_structured_text_with(&sheet, REAL);
+        let q = s.plant.sensors.position_resolution_m;
+        let out = build(&m, &text, &pi_spec(), REAL).run(&trace_rows(&run, q, pi_row));
+        let mut model = sim_core::control::single::build(
+            &s.controller,
+            &CoreDrive::from_plant(&s.plant),
+            s.sim.control_period_s,
+        )
+        .expect("valid")
+        .expect("pi has a binary32 model");
+        let f32_u: Vec<f64> = run
+            .trace
+            .iter()
+            .map(|x| model.update(&measurement(x, q), &reference(x), s.sim.control_period_s))
+            .collect();
+        let (worst, at) = worst_difference(&column(&out, 0), &f32_u);
+        let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+        let (vs_f64, _) = worst_difference(&column(&out, 0), &recorded);
+        println!(
+            "PI REAL {label}: {} samples, worst |du| vs the binary32 model = {worst:e}, vs sim-core's f64 = {vs_f64:e}",
+            run.trace.len()
+        );
+        assert!(worst == 0.0, "{label}: worst |du| = {worst:e} at {at}");
+        cases += 1;
+    }
+    assert_eq!(cases, 6);
+    let _ = PiF32::call; // the PI model is reached through single::build above
+}
+
+// ---------- sensor scaling ----------
+
+#[test]
+fn scale_block_turns_raw_signals_into_the_sensor_values() {
+    let Some(m) = Matiec::find() else { return };
+    let s = scenario("axis2_tc1_msta", None);
+    let run = record(&s);
+    let sheet = sheet_of(&s, &run, None);
+    let c = sheet.sensors;
+    assert_eq!(
+        c.position_m_per_count,
+        s.plant.sensors.position_resolution_m
+    );
+    let q = c.position_m_per_count;
+    let ma = |p: f64| 4.0 + 16.0 * p / c.pressure_range_pa;
+    let mut rows: Vec<Vec<f64>> = run
+        .trace
+        .iter()
+        .map(|x| {
+            vec![
+                (x.x_m / q).round(),
+                ma(x.p_a_pa),
+                ma(x.p_b_pa),
+                ma(x.p_s_pa),
+                x.x_v * c.spool_volt_full_scale,
+            ]
+        })
+        .collect();
+    // A broken wire (0 mA) and a short (22 mA) on two extra cycles.
+    rows.push(vec![0.0, 0.0, 12.0, 12.0, 0.0]);
+    rows.push(vec![0.0, 12.0, 12.0, 22.0, 0.0]);
+    let out = build(&m, &sheet::to_structured_text(&sheet), &scale_spec(), LREAL).run(&rows);
+    let n = run.trace.len();
+    let x_sensor: Vec<f64> = run.trace.iter().map(|x| quantise(x.x_m, q)).collect();
+    let (wx, _) = worst_difference(&column(&out[..n], 0), &x_sensor);
+    let p_ref = |i: usize| -> Vec<f64> {
+        rows[..n]
+            .iter()
+            .map(|r| (r[i] - 4.0) / 16.0 * c.pressure_range_pa)
+            .collect()
+    };
+    let p_true: Vec<f64> = run.trace.iter().map(|x| x.p_a_pa).collect();
+    let (wp, _) = worst_difference(&column(&out[..n], 1), &p_ref(1));
+    let (wp_true, _) = worst_difference(&column(&out[..n], 1), &p_true);
+    let (ws, _) = worst_difference(&column(&out[..n], 3), &p_ref(3));
+    let xv: Vec<f64> = rows[..n]
+        .iter()
+        .map(|r| r[4] / c.spool_volt_full_scale)
+        .collect();
+    let (wv, _) = worst_difference(&column(&out[..n], 4), &xv);
+    println!(
+        "SCALE LREAL: {n} samples; worst |dx| vs the sensor model = {wx:e} m, |dP_A| vs formula = {wp:e} Pa (vs the true pressure {wp_true:e} Pa), |dXV| = {wv:e}"
+    );
+    assert!(wx == 0.0 && wp == 0.0 && ws == 0.0 && wv == 0.0);
+    assert!(wp_true < 1e-6 * c.pressure_range_pa);
+    assert!(
+        out[..n].iter().all(|r| r[5] == 0.0),
+        "no fault on valid currents"
+    );
+    assert_eq!((out[n][5], out[n + 1][5]), (1.0, 1.0), "faults seen");
+    // REAL compiles and scales too (binary32 rounding of the same formulas).
+    let real = build(
+        &m,
+        &sheet::to_structured_text_with(&sheet, REAL),
+        &scale_spec(),
+        REAL,
+    )
+    .run(&rows[..n]);
+    let (wr, _) = worst_difference(&column(&real, 0), &x_sensor);
+    println!("SCALE REAL: worst |dx| vs the sensor model = {wr:e} m");
+    assert!(wr < 1e-6, "{wr:e}");
+}
+
+// ---------- the standard's names ----------
+
+#[test]
+fn identifiers_are_not_reserved_and_text_is_ascii() {
+    let s = scenario("axis2_tc1_msta", None);
+    let run = record(&s);
+    let pi = scenario("axis2_tc1", None).controller;
+    let sheet = sheet_of(&s, &run, Some(&pi));
+    for o in [LREAL, REAL] {
+        let blocks = sheet::st::blocks(&sheet, o);
+        assert_eq!(blocks.len(), 3);
+        for b in &blocks {
+            let problems = name_problems(b);
+            assert!(problems.is_empty(), "{}: {problems:?}", b.name);
+        }
+        let text = sheet::to_structured_text_with(&sheet, o);
+        assert!(text.is_ascii());
+    }
+    // The check itself catches the old export's local `EN`.
+    let mut b = sheet::st::msta::block(&sheet, Precision::Lreal);
+    if let Some((_, temps)) = b
+        .sections
+        .iter_mut()
+        .find(|(s, _)| *s == sheet::st::Section::Temp)
+    {
+        temps[0].name = "EN";
+    }
+    assert_eq!(
+        name_problems(&b),
+        ["EN is reserved", "E_NORM is not declared"]
+    );
+}
+
+/// Declared names that are reserved, and body identifiers that are neither
+/// declared nor one of the few keywords and functions the bodies may use.
+fn name_problems(b: &sheet::st::Block) -> Vec<String> {
+    const BODY_WORDS: &[&str] = &[
+        "IF",
+        "THEN",
+        "ELSIF",
+        "ELSE",
+        "END_IF",
+        "WHILE",
+        "DO",
+        "END_WHILE",
+        "AND",
+        "OR",
+        "NOT",
+        "TRUE",
+        "FALSE",
+        "ABS",
+        "SQRT",
+        "EXPT",
+        "MIN",
+        "MAX",
+        "DINT_TO_LREAL",
+        "DINT_TO_REAL",
+    ];
+    let declared: Vec<&str> = b.vars().map(|(_, v)| v.name).collect();
+    let mut problems: Vec<String> = std::iter::once(b.name)
+        .chain(declared.iter().copied())
+        .filter(|n| plc::keywords::reserved(n))
+        .map(|n| format!("{n} is reserved"))
+        .collect();
+    for id in plc::keywords::identifiers(&b.body) {
+        let known = declared.contains(&id.as_str()) || BODY_WORDS.contains(&id.as_str());
+        let msg = format!("{id} is not declared");
+        if !known && !problems.contains(&msg) {
+            problems.push(msg);
+        }
+    }
+    problems
+}
+
+// ---------- PLCopen TC6 XML ----------
+
+/// The TC6 XML 2.01 schema (shared tools, outside the repository).
+fn plcopen_schema() -> Option<std::path::PathBuf> {
+    let dir = std::env::var_os("HYDROTUNE_SHARED_TOOLS")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools")
+        });
+    let xsd = dir.join("plcopen-tc6_xml_v201.xsd");
+    let has_xmllint = std::process::Command::new("xmllint")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if xsd.is_file() && has_xmllint {
+        Some(xsd)
+    } else {
+        plc::missing("xmllint and plcopen-tc6_xml_v201.xsd (HYDROTUNE_SHARED_TOOLS)")
+    }
+}
+
+/// xmllint's verdict on a document: Ok, or its messages.
+fn xmllint(xsd: &std::path::Path, xml: &str) -> Result<(), String> {
+    let file = plc::fresh_dir("xml").join("project.xml");
+    std::fs::write(&file, xml).expect("write xml");
+    let out = std::process::Command::new("xmllint")
+        .args(["--noout", "--schema"])
+        .arg(xsd)
+        .arg(&file)
+        .output()
+        .expect("runs xmllint");
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(String::from_utf8_lossy(&out.stderr).into_owned())
+    }
+}
+
+#[test]
+fn plcopen_xml_validates_against_the_tc6_schema_and_a_mutation_does_not() {
+    let Some(xsd) = plcopen_schema() else { return };
+    let s = scenario("axis2_tc1_msta", None);
+    let run = record(&s);
+    let pi = scenario("axis2_tc1", None).controller;
+    let sheet = sheet_of(&s, &run, Some(&pi));
+    for o in [LREAL, REAL] {
+        let xml = sheet::to_plcopen_xml(&sheet, o);
+        assert!(xml.is_ascii());
+        xmllint(&xsd, &xml).unwrap_or_else(|e| panic!("{o:?}: {e}"));
+        assert_eq!(xml.matches("pouType=\"functionBlock\"").count(), 3);
+    }
+    let xml = sheet::to_plcopen_xml(&sheet, LREAL);
+    // Mutations a schema must catch: an unknown type, a missing required
+    // attribute, and elements in the wrong order.
+    for (what, from, to) in [
+        ("unknown type", "<LREAL/>", "<FLOAT64/>"),
+        ("pouType missing", " pouType=\"functionBlock\"", ""),
+        ("body before interface", "<interface>", "<body/><interface>"),
+    ] {
+        let bad = xml.replacen(from, to, 1);
+        assert_ne!(bad, xml, "{what}");
+        let err = xmllint(&xsd, &bad).expect_err(what);
+        println!("xmllint on {what}: {}", err.lines().next().unwrap_or(""));
+    }
+}
