@@ -63,7 +63,7 @@ pub async fn sheet(
         .await?;
     let ctx = context(&rec, &log, &scenario.controller);
     let text = batch(&state, move || render(&scenario, ctx, format, options)).await?;
-    Ok(respond(&rec.name, format, text))
+    Ok(respond(&rec.name, format, precision, text))
 }
 
 fn require_msta(s: &Scenario) -> Result<(), ApiError> {
@@ -97,7 +97,7 @@ fn render(
     Ok(sheet.render_with(format, export))
 }
 
-fn respond(name: &str, format: Format, text: String) -> Response {
+fn respond(name: &str, format: Format, precision: Precision, text: String) -> Response {
     let base: String = name
         .chars()
         .map(|c| {
@@ -108,9 +108,12 @@ fn respond(name: &str, format: Format, text: String) -> Response {
             }
         })
         .collect();
+    // Controller code for 32-bit PLCs gets its own name beside the LREAL one.
+    let real = matches!(format, Format::St | Format::Plcopen) && precision == Precision::Real;
     let file = format!(
-        "{}-sheet.{}",
+        "{}-sheet{}.{}",
         if base.is_empty() { "axis" } else { &base },
+        if real { "-real" } else { "" },
         format.extension()
     );
     let disposition = match format {
