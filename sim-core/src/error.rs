@@ -34,4 +34,7 @@ pub enum SimError {
     /// Input was rejected while the simulation ran (e.g. a parameter change).
     #[error(transparent)]
     Invalid(#[from] ScenarioError),
+    /// The caller asked the run to stop (see `sim::run_with_cancel`).
+    #[error("run cancelled at t = {t_s:.4} s")]
+    Cancelled { t_s: f64 },
 }

@@ -23,4 +23,6 @@ pub mod tuning;
 pub use error::{ScenarioError, SimError};
 pub use params::PlantParams;
 pub use scenario::{NoCatalog, Scenario, ValveResolver};
-pub use sim::{RunOptions, RunResult, Sample, Simulation, run, run_with_controller};
+pub use sim::{
+    RunOptions, RunResult, Sample, Simulation, run, run_with_cancel, run_with_controller,
+};

@@ -258,8 +258,7 @@ pub fn run_with_drive(
     drive: DriveModel,
     options: &RunOptions,
 ) -> Result<RunResult, SimError> {
-    let sim = Simulation::with_drive(scenario, drive)?;
-    run_simulation(sim, scenario, options)
+    run_with_cancel(scenario, drive, options, &|| false)
 }
 
 /// [`run`] with a controller built outside the scenario's configuration —
@@ -273,13 +272,33 @@ pub fn run_with_controller(
 ) -> Result<RunResult, SimError> {
     let mut sim = Simulation::new(scenario)?;
     sim.controller = controller;
-    run_simulation(sim, scenario, options)
+    run_simulation(sim, scenario, options, &|| false)
+}
+
+/// Steps between two looks at the cancel check of [`run_with_cancel`]
+/// (a few milliseconds of CPU at most, so an abandoned run stops promptly
+/// while the check costs nothing measurable).
+pub const CANCEL_CHECK_EVERY: usize = 1024;
+
+/// [`run_with_drive`] that stops with [`SimError::Cancelled`] once
+/// `cancelled()` returns true, looked at every [`CANCEL_CHECK_EVERY`] steps.
+/// The caller decides what cancels (a client gone, a server shutting down);
+/// the simulation stays free of I/O and clocks.
+pub fn run_with_cancel(
+    scenario: &Scenario,
+    drive: DriveModel,
+    options: &RunOptions,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<RunResult, SimError> {
+    let sim = Simulation::with_drive(scenario, drive)?;
+    run_simulation(sim, scenario, options, cancelled)
 }
 
 fn run_simulation(
     mut sim: Simulation,
     scenario: &Scenario,
     options: &RunOptions,
+    cancelled: &dyn Fn() -> bool,
 ) -> Result<RunResult, SimError> {
     let period = scenario.sim.control_period_s;
     let program = &scenario.reference;
@@ -291,6 +310,9 @@ fn run_simulation(
     let mut truncated = false;
     let every = options.trace_every.max(1);
     for i in 0..scenario.sim.steps() {
+        if i % CANCEL_CHECK_EVERY == 0 && cancelled() {
+            return Err(SimError::Cancelled { t_s: sim.time_s() });
+        }
         let s = sim.step()?;
         overall.push(&s);
         let c = (s.t_s / program.pass_s() + 1e-9).floor() as u64;
