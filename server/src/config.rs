@@ -27,6 +27,10 @@ pub struct Limits {
     /// Maximum simulated duration of one batch run, s.
     #[arg(long, env = "HYDROTUNE_MAX_SIM_DURATION_S", default_value_t = 600.0)]
     pub max_sim_duration_s: f64,
+    /// Cost ceiling of one batch run: control periods simulated
+    /// (sim.duration_s ÷ sim.control_period_s); ~1.3 µs of CPU each here.
+    #[arg(long, env = "HYDROTUNE_MAX_SIM_STEPS", default_value_t = 2_000_000)]
+    pub max_sim_steps: usize,
     /// Maximum number of trace rows returned by a batch run (longer traces are decimated).
     #[arg(long, env = "HYDROTUNE_MAX_TRACE_POINTS", default_value_t = 100_000)]
     pub max_trace_points: usize,

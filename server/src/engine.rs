@@ -113,6 +113,17 @@ impl LivePlant for SimPlant {
     }
 }
 
+/// `sim_core::run` that stops when the request that started it is
+/// abandoned or the server shuts down (`crate::cancel`).
+pub fn run_cancellable(
+    scenario: &Scenario,
+    opts: &RunOptions,
+) -> Result<sim_core::RunResult, String> {
+    let drive = sim_core::control::DriveModel::from_plant(&scenario.plant);
+    sim_core::run_with_cancel(scenario, drive, opts, &crate::cancel::cancelled)
+        .map_err(|e| e.to_string())
+}
+
 /// Result of a batch run.
 pub struct BatchRun {
     pub metrics: Value,
@@ -131,7 +142,7 @@ pub fn run_batch(
         trace_every: keep_every.max(1),
         max_samples,
     };
-    let r = sim_core::run(scenario, &opts).map_err(|e| e.to_string())?;
+    let r = run_cancellable(scenario, &opts)?;
     Ok(BatchRun {
         metrics: to_json(&r.metrics),
         cycles: to_json(&r.cycles),

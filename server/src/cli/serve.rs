@@ -138,6 +138,9 @@ fn check_limits(l: &Limits) -> Result<(), CliError> {
     if !(l.max_sim_duration_s.is_finite() && l.max_sim_duration_s > 0.0) {
         return bad("max-sim-duration-s", "a positive number");
     }
+    if l.max_sim_steps == 0 {
+        return bad("max-sim-steps", "at least 1");
+    }
     if l.stream_buffer == 0 {
         return bad("stream-buffer", "at least 1");
     }

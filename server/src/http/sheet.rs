@@ -89,7 +89,7 @@ fn render(
         trace_every: every,
         max_samples: MAX_TRACE + 1,
     };
-    let run = sim_core::run(scenario, &options).map_err(|e| e.to_string())?;
+    let run = crate::engine::run_cancellable(scenario, &options)?;
     let metrics = serde_json::to_value(&run.metrics).map_err(|e| e.to_string())?;
     let input =
         sheet::sheet_input(scenario, &metrics, &run.trace, ctx).map_err(|e| e.to_string())?;

@@ -13,6 +13,10 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::error::{ApiError, ErrorBody};
 use super::extract::ApiJson;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::cancel::{self, CancelOnDrop};
 use crate::engine;
 use crate::state::AppState;
 
@@ -96,7 +100,9 @@ fn wants_csv(format: Option<&str>, headers: &HeaderMap) -> Result<bool, ApiError
     }
 }
 
-/// Validate a scenario and enforce --max-sim-duration-s.
+/// Validate a scenario and enforce the batch cost model: --max-sim-duration-s
+/// and --max-sim-steps (the run costs one controller + plant step per
+/// control period, so duration ÷ period is its CPU time to a constant).
 pub fn validated_for_batch(
     state: &AppState,
     doc: &Value,
@@ -104,7 +110,8 @@ pub fn validated_for_batch(
 ) -> Result<Scenario, ApiError> {
     let sc = engine::validate(doc, state.resolver.as_ref())
         .map_err(|e| ApiError::scenario(e, prefix))?;
-    let max = state.config.limits.max_sim_duration_s;
+    let limits = &state.config.limits;
+    let max = limits.max_sim_duration_s;
     if sc.sim.duration_s > max {
         let field = super::error::join_path(prefix, "sim.duration_s");
         return Err(ApiError::unprocessable(
@@ -113,7 +120,34 @@ pub fn validated_for_batch(
         )
         .field(field));
     }
+    check_cost(&sc, limits.max_sim_steps, prefix)?;
     Ok(sc)
+}
+
+/// The seed's control period (1 kHz, SPEC §3.7): a shorter one is what
+/// makes a run unusually expensive, so the error names it.
+const SEED_CONTROL_PERIOD_S: f64 = 1e-3;
+
+fn check_cost(sc: &Scenario, max_steps: usize, prefix: &str) -> Result<(), ApiError> {
+    let steps = sc.sim.steps();
+    if steps <= max_steps {
+        return Ok(());
+    }
+    let (period, duration) = (sc.sim.control_period_s, sc.sim.duration_s);
+    let blame = if period < SEED_CONTROL_PERIOD_S {
+        "sim.control_period_s"
+    } else {
+        "sim.duration_s"
+    };
+    Err(ApiError::unprocessable(
+        "limit_exceeded",
+        format!(
+            "the run needs {steps} control periods (sim.duration_s {duration} s ÷ \
+             sim.control_period_s {period} s); the server allows {max_steps} \
+             (--max-sim-steps): lengthen the period or shorten the run"
+        ),
+    )
+    .field(super::error::join_path(prefix, blame)))
 }
 
 fn trace_decimation(state: &AppState, sc: &Scenario, asked: Option<usize>) -> usize {
@@ -132,12 +166,23 @@ where
     let permit = state.batch.clone().try_acquire_owned().map_err(|_| {
         ApiError::too_busy("all batch-run slots are busy (--max-batch); retry shortly")
     })?;
-    let out = tokio::task::spawn_blocking(move || {
+    // Dropping this future (the client went away) or a shutdown sets the
+    // flag; the run checks it cooperatively and frees its slot promptly.
+    let flag = Arc::new(AtomicBool::new(false));
+    let _cancel_on_drop = CancelOnDrop(flag.clone());
+    let worker_flag = flag.clone();
+    let work = tokio::task::spawn_blocking(move || {
         let _permit = permit;
-        f()
-    })
-    .await
-    .map_err(ApiError::internal)?;
+        cancel::scoped(worker_flag, f)
+    });
+    let mut shutdown = state.shutdown.clone();
+    let out = tokio::select! {
+        out = work => out.map_err(ApiError::internal)?,
+        _ = shutdown.wait_for(|s| *s) => {
+            flag.store(true, Ordering::Relaxed);
+            return Err(ApiError::unavailable("the server is shutting down; the run was cancelled"));
+        }
+    };
     out.map_err(|e| ApiError::unprocessable("simulation_failed", e))
 }
 

@@ -232,3 +232,104 @@ async fn allow_host_adds_a_name_and_origin_is_checked_against_allowed_hosts() {
         (StatusCode::FORBIDDEN, Some("forbidden_origin"))
     );
 }
+
+/// A state whose shutdown the test controls, with the cost ceiling off.
+fn uncapped_state() -> (AppState, tokio::sync::watch::Sender<bool>) {
+    let mut config = ServerConfig::new(std::env::temp_dir());
+    config.limits.max_sim_steps = usize::MAX;
+    config.limits.max_batch = Some(2);
+    let (tx, rx) = tokio::sync::watch::channel(false);
+    (
+        AppState::new(config, Store::open_in_memory().unwrap(), rx),
+        tx,
+    )
+}
+
+/// A valid scenario costing 6·10⁷ control periods (minutes of CPU).
+fn expensive_scenario() -> Value {
+    let mut doc = sim_core::presets::scenario_document("axis2_tc1_msta").unwrap();
+    doc["sim"]["control_period_s"] = json!(1e-5);
+    doc["sim"]["duration_s"] = json!(600.0);
+    doc
+}
+
+/// Wait (yielding, bounded) until `cond` holds.
+async fn eventually(what: &str, cond: impl Fn() -> bool) {
+    let patience = std::time::Duration::from_secs(10);
+    tokio::time::timeout(patience, async {
+        while !cond() {
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+        }
+    })
+    .await
+    .unwrap_or_else(|_| panic!("{what}: not within {patience:?}"));
+}
+
+#[tokio::test]
+async fn the_cost_model_refuses_runs_beyond_max_sim_steps_naming_the_field() {
+    let s = state();
+    let (st, e) = call(&s, post("/api/v1/simulate", &expensive_scenario())).await;
+    assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{e}");
+    assert_eq!(e["code"], "limit_exceeded");
+    assert_eq!(e["field"], "sim.control_period_s", "{e}");
+    let mut long = sim_core::presets::scenario_document("axis2_tc1_msta").unwrap();
+    long["sim"]["duration_s"] = json!(599.0);
+    long["sim"]["control_period_s"] = json!(2e-4);
+    let (st, e) = call(&s, post("/api/v1/simulate?trace=false", &long)).await;
+    assert_eq!(
+        (st, e["field"].as_str()),
+        (
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("sim.control_period_s")
+        )
+    );
+    let id = new_session(&s).await;
+    let patch = json!({"scenario": expensive_scenario()});
+    let req = Request::patch(format!("/api/v1/sessions/{id}"))
+        .header("content-type", "application/json")
+        .body(Body::from(patch.to_string()))
+        .unwrap();
+    let (st, _) = call(&s, req).await;
+    if st == StatusCode::OK {
+        let (st, e) = call(
+            &s,
+            post(&format!("/api/v1/sessions/{id}/evaluate"), &json!({})),
+        )
+        .await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{e}");
+        assert_eq!(e["field"], "scenario.sim.control_period_s", "{e}");
+    }
+}
+
+#[tokio::test]
+async fn an_abandoned_batch_run_stops_and_frees_its_slot() {
+    let (s, _tx) = uncapped_state();
+    let free = s.batch.available_permits();
+    let router = app(s.clone());
+    let req = post("/api/v1/simulate?trace=false", &expensive_scenario());
+    let request = tokio::spawn(router.oneshot(req));
+    eventually("the run started", || s.batch.available_permits() < free).await;
+    // The client goes away: hyper drops the handler's future, as abort does.
+    request.abort();
+    eventually("the abandoned run ended", || {
+        s.batch.available_permits() == free
+    })
+    .await;
+}
+
+#[tokio::test]
+async fn shutdown_cancels_a_running_batch_run() {
+    let (s, tx) = uncapped_state();
+    let free = s.batch.available_permits();
+    let router = app(s.clone());
+    let req = post("/api/v1/simulate?trace=false", &expensive_scenario());
+    let request = tokio::spawn(router.oneshot(req));
+    eventually("the run started", || s.batch.available_permits() < free).await;
+    tx.send(true).unwrap();
+    let resp = request.await.unwrap().unwrap();
+    assert_eq!(resp.status(), StatusCode::SERVICE_UNAVAILABLE);
+    eventually("the cancelled run ended", || {
+        s.batch.available_permits() == free
+    })
+    .await;
+}
