@@ -12,14 +12,29 @@ fn field(s: &str) -> String {
     }
 }
 
+/// OWASP CSV-injection rule: a text cell a spreadsheet would evaluate as a
+/// formula (leading `=`, `+`, `-`, `@`, tab or carriage return) gets a
+/// leading single quote, so `=HYPERLINK(…)` in a session name stays text.
+/// Numbers are written by `Rows::num` from an `f64` and stay as they are
+/// (`-0.5` is a number to a spreadsheet, not a formula).
+fn neutralise(s: &str) -> String {
+    if s.starts_with(['=', '+', '-', '@', '\t', '\r']) {
+        format!("'{s}")
+    } else {
+        s.to_string()
+    }
+}
+
 struct Rows(Vec<[String; 3]>);
 
 impl Rows {
     fn num(&mut self, name: &str, v: f64, unit: &str) {
-        self.0.push([name.into(), format!("{v}"), unit.into()]);
+        self.0
+            .push([neutralise(name), format!("{v}"), neutralise(unit)]);
     }
     fn text(&mut self, name: &str, v: &str, unit: &str) {
-        self.0.push([name.into(), v.into(), unit.into()]);
+        self.0
+            .push([neutralise(name), neutralise(v), neutralise(unit)]);
     }
 }
 
@@ -155,5 +170,20 @@ fn metric_rows(r: &mut Rows, prefix: &str, m: &super::Metrics) {
             if v { "true" } else { "false" },
             "",
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::neutralise;
+
+    #[test]
+    fn formula_cells_are_neutralised_and_plain_text_is_not() {
+        for bad in ["=1+1", "+1", "-2+3", "@SUM(A1)", "\tx", "\rx"] {
+            assert_eq!(neutralise(bad), format!("'{bad}"));
+        }
+        for ok in ["axis 2", "M-STA", "", "'quoted"] {
+            assert_eq!(neutralise(ok), ok);
+        }
     }
 }

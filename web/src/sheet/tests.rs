@@ -355,3 +355,27 @@ fn literals_round_trip() {
         assert_eq!(s.parse::<f64>().unwrap(), v, "{s}");
     }
 }
+
+#[test]
+fn a_formula_in_the_axis_name_is_exported_as_text() {
+    let mut input = sample_input();
+    input.axis_name = "=HYPERLINK(\"http://evil.example\",\"x\")".into();
+    let csv = to_csv(&Sheet::new(input).unwrap());
+    let row = csv
+        .lines()
+        .find(|l| l.starts_with("axis_name,"))
+        .expect("axis_name row");
+    assert_eq!(
+        row,
+        "axis_name,\"'=HYPERLINK(\"\"http://evil.example\"\",\"\"x\"\")\","
+    );
+    for name in ["+1", "-1", "@A1"] {
+        let mut input = sample_input();
+        input.axis_name = name.into();
+        let csv = to_csv(&Sheet::new(input).unwrap());
+        assert!(
+            csv.contains(&format!("\naxis_name,'{name},\n")),
+            "{name}: {csv}"
+        );
+    }
+}
