@@ -182,6 +182,12 @@ impl Simulation {
         self.plant.true_velocity_gain()
     }
 
+    /// The adaptive AGC's corrections ρ̂ = K_vA/K̂_vA (extension, retraction),
+    /// if the controller adapts (issue #15).
+    pub fn gain_correction(&self) -> Option<[f64; 2]> {
+        self.controller.gain_correction()
+    }
+
     pub fn controller_config(&self) -> &ControllerConfig {
         &self.config
     }

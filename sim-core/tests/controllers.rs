@@ -14,6 +14,7 @@ fn msta(gamma_bar: f64, delta: f64, window: f64) -> ControllerConfig {
         integral_window_m: window,
         error_unit_m: 0.001,
         compensator: Compensator::None,
+        adaptation: None,
     }
 }
 
@@ -115,6 +116,7 @@ fn integrator_does_not_wind_up_while_saturated() {
         ki: 20.0,
         integral_window_m: 10.0,
         compensator: Compensator::None,
+        adaptation: None,
     };
     let mut c = cfg.build(&neutral_drive()).unwrap();
     let r = ReferenceSample::default();
@@ -195,6 +197,7 @@ fn every_kind() -> Vec<ControllerConfig> {
             ki: 4.0,
             integral_window_m: 0.001,
             compensator: c,
+            adaptation: None,
         },
         ControllerConfig::Smc1E {
             alpha: 0.01,

@@ -37,6 +37,7 @@ fn msta(gamma_bar: f64, delta: f64, window: f64) -> ControllerConfig {
         integral_window_m: window,
         error_unit_m: E_UNIT,
         compensator: NONE,
+        adaptation: None,
     }
 }
 
@@ -56,6 +57,7 @@ fn pi_agc(kp: f64, ki: f64, window: f64) -> ControllerConfig {
         ki,
         integral_window_m: window,
         compensator: NONE,
+        adaptation: None,
     }
 }
 

@@ -36,6 +36,7 @@ fn pi_agc(kp: f64, ki: f64) -> ControllerConfig {
         ki,
         integral_window_m: 0.001,
         compensator: Default::default(),
+        adaptation: None,
     }
 }
 

@@ -202,6 +202,7 @@ fn tc3_friction_stick_slip_needs_a_long_dwell_and_hits_the_sta_and_small_delta()
         integral_window_m: 1.0,
         error_unit_m: 0.001,
         compensator: sim_core::control::Compensator::Agc,
+        adaptation: None,
     };
     let msta8 = tc3_long_dwell(&msta(8.0));
     let msta3 = tc3_long_dwell(&msta(3.0));

@@ -390,6 +390,7 @@ fn synthetic_loop(s: &Sheet, steps: usize) -> Synthetic {
         integral_window_m: t.integral_window_m,
         error_unit_m: t.error_unit_m,
         compensator: Compensator::Agc,
+        adaptation: None,
     };
     let mut ctrl = config.build(&synthetic_drive(s)).expect("builds");
     let curve = FlowCurve {

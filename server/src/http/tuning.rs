@@ -522,6 +522,7 @@ mod tests {
             integral_window_m: 2e-4,
             error_unit_m: 1e-3,
             compensator: Default::default(),
+            adaptation: None,
         }
         .to_config();
         let b = session_base(&c, Step::GammaBar).unwrap();

@@ -123,6 +123,7 @@ async fn frames_are_decimated_and_tagged_and_changes_apply() {
         ki: 0.0,
         integral_window_m: 0.0,
         compensator: Default::default(),
+        adaptation: None,
     };
     assert!(h.send(Command::SetController {
         param_set: 7,

@@ -8,7 +8,7 @@ use super::open_loop::OpenLoop;
 use super::pi::{BenchmarkPi, PiAgc};
 use super::sliding::{Pca, Smc1E, Smc1S, Sta, Ta};
 use super::ta3::Ta3;
-use super::{Controller, ControllerConfig, DriveModel};
+use super::{AdaptationConfig, Compensator, Controller, ControllerConfig, DriveModel};
 use crate::error::ScenarioError;
 use crate::params::{PlantParams, SupplyParams};
 
@@ -79,10 +79,12 @@ impl ControllerConfig {
                 kp,
                 ki,
                 integral_window_m,
-                ..
+                compensator,
+                adaptation,
             } => {
                 gains(f, &[("kp", *kp), ("ki", *ki)])?;
-                non_negative(f, "integral_window_m", *integral_window_m)
+                non_negative(f, "integral_window_m", *integral_window_m)?;
+                adaptive(f, *compensator, adaptation.as_ref())
             }
             Self::Smc1E {
                 alpha,
@@ -166,12 +168,14 @@ impl ControllerConfig {
                 delta,
                 integral_window_m,
                 error_unit_m,
-                ..
+                compensator,
+                adaptation,
             } => {
                 positive_gain(f, "gamma_bar", *gamma_bar)?;
                 homogeneity(f, *delta)?;
                 non_negative(f, "integral_window_m", *integral_window_m)?;
-                positive(f, "error_unit_m", *error_unit_m)
+                positive(f, "error_unit_m", *error_unit_m)?;
+                adaptive(f, *compensator, adaptation.as_ref())
             }
             Self::Ta3 {
                 alpha,
@@ -215,6 +219,22 @@ impl ControllerConfig {
             )
         })
     }
+}
+
+/// Gain adaptation corrects the AGC's K̂_vA, so it needs an AGC to correct.
+fn adaptive(
+    prefix: &str,
+    compensator: Compensator,
+    adaptation: Option<&AdaptationConfig>,
+) -> Result<(), ScenarioError> {
+    let Some(a) = adaptation else { return Ok(()) };
+    if compensator == Compensator::None {
+        return Err(ScenarioError::new(
+            path(prefix, "adaptation"),
+            "needs a gain compensator (compensator `agc` or `agc_inverse`, not `none`)",
+        ));
+    }
+    a.validate(&path(prefix, "adaptation"))
 }
 
 /// A non-negative gain below the sanity cap.

@@ -175,9 +175,10 @@ impl Law for Msta {
                 integral_window_m,
                 error_unit_m,
                 compensator,
+                adaptation,
             } => Some((
                 MstaParams::from_gamma_bar(gamma_bar, delta, integral_window_m, error_unit_m),
-                OutputSpec::Agc(compensator),
+                OutputSpec::agc(compensator, adaptation),
             )),
             _ => None,
         }

@@ -5,6 +5,7 @@
 //! wrapper clamps to ±1 and feeds the saturation state back to the law's
 //! integrators (anti-windup, docs/controllers.md).
 
+use super::adaptive::{AdaptationConfig, GainAdapter};
 use super::agc::GainCompensator;
 use super::{Compensator, Controller, ControllerConfig, DriveModel, Measurement, ReferenceSample};
 use crate::error::ScenarioError;
@@ -14,13 +15,26 @@ use crate::error::ScenarioError;
 pub(crate) enum OutputSpec {
     /// Through the gain compensator in the given mode.
     Agc(Compensator),
+    /// Through the gain compensator with online correction of K̂_vA.
+    AdaptiveAgc(Compensator, AdaptationConfig),
     /// Divide by K_f+ (ū > 0) or K_f− (ū < 0), (2.100)/(2.101).
     Directional { kf_pos: f64, kf_neg: f64 },
+}
+
+impl OutputSpec {
+    /// The AGC, adaptive when `adaptation` is given.
+    pub(crate) fn agc(mode: Compensator, adaptation: Option<AdaptationConfig>) -> Self {
+        match adaptation {
+            Some(cfg) => Self::AdaptiveAgc(mode, cfg),
+            None => Self::Agc(mode),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
 enum OutputMap {
     Agc(GainCompensator),
+    AdaptiveAgc(GainCompensator, GainAdapter),
     Directional { kf_pos: f64, kf_neg: f64 },
 }
 
@@ -28,18 +42,59 @@ impl OutputMap {
     fn new(spec: OutputSpec, drive: &DriveModel) -> Self {
         match spec {
             OutputSpec::Agc(mode) => Self::Agc(GainCompensator::new(drive, mode)),
+            OutputSpec::AdaptiveAgc(mode, cfg) => {
+                Self::AdaptiveAgc(GainCompensator::new(drive, mode), GainAdapter::new(cfg))
+            }
             OutputSpec::Directional { kf_pos, kf_neg } => Self::Directional { kf_pos, kf_neg },
         }
     }
 
+    /// Retune: the compensator's mode changes in place; switching adaptation
+    /// on or changing its settings starts it from the data sheet (reset),
+    /// switching it off drops the correction (docs/controllers.md).
     fn set(&mut self, spec: OutputSpec) {
-        match (self, spec) {
-            (Self::Agc(c), OutputSpec::Agc(mode)) => c.set_mode(mode),
-            (me, OutputSpec::Directional { kf_pos, kf_neg }) => {
-                *me = Self::Directional { kf_pos, kf_neg }
+        let me = std::mem::replace(
+            self,
+            Self::Directional {
+                kf_pos: 1.0,
+                kf_neg: 1.0,
+            },
+        );
+        *self = match (me, spec) {
+            (Self::Agc(mut c) | Self::AdaptiveAgc(mut c, _), OutputSpec::Agc(mode)) => {
+                c.set_mode(mode);
+                Self::Agc(c)
             }
+            (Self::AdaptiveAgc(mut c, a), OutputSpec::AdaptiveAgc(mode, cfg))
+                if *a.config() == cfg =>
+            {
+                c.set_mode(mode);
+                Self::AdaptiveAgc(c, a)
+            }
+            (
+                Self::Agc(mut c) | Self::AdaptiveAgc(mut c, _),
+                OutputSpec::AdaptiveAgc(mode, cfg),
+            ) => {
+                c.set_mode(mode);
+                Self::AdaptiveAgc(c, GainAdapter::new(cfg))
+            }
+            (_, OutputSpec::Directional { kf_pos, kf_neg }) => Self::Directional { kf_pos, kf_neg },
             // A law never changes from directional to AGC within its kind.
-            (Self::Directional { .. }, OutputSpec::Agc(_)) => {}
+            (me @ Self::Directional { .. }, _) => me,
+        };
+    }
+
+    /// Let the adaptation see this sample (before the command is computed).
+    fn observe(&mut self, m: &Measurement, saturated: bool, dt_s: f64) {
+        if let Self::AdaptiveAgc(c, a) = self {
+            a.observe(m, c, saturated, dt_s);
+        }
+    }
+
+    fn gain_correction(&self) -> Option<[f64; 2]> {
+        match self {
+            Self::AdaptiveAgc(_, a) => Some(a.ratios()),
+            _ => None,
         }
     }
 
@@ -48,6 +103,8 @@ impl OutputMap {
     fn command(&self, u_bar: f64, m: &Measurement) -> f64 {
         match self {
             Self::Agc(c) => c.command(u_bar, m),
+            // ρ̂·Ĝ in place of Ĝ: dividing ū by ρ̂ first is the same.
+            Self::AdaptiveAgc(c, a) => c.command(u_bar / a.ratio_for(u_bar), m),
             Self::Directional { kf_pos, kf_neg } => {
                 if u_bar >= 0.0 {
                     u_bar / kf_pos
@@ -106,6 +163,7 @@ impl<L: Law> Controller for Driven<L> {
             // Never let a bad sample poison the integrators.
             return 0.0;
         }
+        self.out.observe(m, self.sat_prev != 0.0, dt_s);
         let u_bar = self.law.demand(e, r, dt_s, self.sat_prev);
         let raw = self.out.command(u_bar, m);
         if !raw.is_finite() {
@@ -129,6 +187,10 @@ impl<L: Law> Controller for Driven<L> {
         self.law.set_params(params);
         self.out.set(spec);
         Ok(true)
+    }
+
+    fn gain_correction(&self) -> Option<[f64; 2]> {
+        self.out.gain_correction()
     }
 }
 

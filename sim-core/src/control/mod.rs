@@ -10,6 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod adaptive;
 pub mod agc;
 mod check;
 mod config;
@@ -23,6 +24,7 @@ pub mod single;
 mod sliding;
 mod ta3;
 
+pub use adaptive::{AdaptationConfig, GainAdapter};
 pub use agc::GainCompensator;
 pub use homogeneous::{msta_converges, msta_crossing_ratio_bound, msta_gains};
 pub use sliding::sta_gains;
@@ -114,6 +116,9 @@ pub enum ControllerConfig {
         integral_window_m: f64,
         #[serde(default)]
         compensator: Compensator,
+        /// Online correction of K̂_vA (issue #15); absent: off.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        adaptation: Option<AdaptationConfig>,
     },
     /// 1SMC-e (5.4).
     Smc1E {
@@ -197,6 +202,9 @@ pub enum ControllerConfig {
         error_unit_m: f64,
         #[serde(default)]
         compensator: Compensator,
+        /// Online correction of K̂_vA (issue #15); absent: off.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        adaptation: Option<AdaptationConfig>,
     },
     /// 3TA (8.46), (8.56).
     Ta3 {
@@ -220,6 +228,12 @@ pub trait Controller: Send {
     /// state (a live parameter change must not bump the plant). Returns
     /// `Ok(false)` if the kind differs (the caller then builds a new one).
     fn retune(&mut self, config: &ControllerConfig) -> Result<bool, ScenarioError>;
+
+    /// The adaptive AGC's gain corrections ρ̂ = K_vA/K̂_vA for extension and
+    /// retraction, if adaptation is on (issue #15).
+    fn gain_correction(&self) -> Option<[f64; 2]> {
+        None
+    }
 }
 
 impl ControllerConfig {
@@ -239,6 +253,14 @@ impl ControllerConfig {
             Self::Mta { .. } => "mta",
             Self::Msta { .. } => "msta",
             Self::Ta3 { .. } => "ta3",
+        }
+    }
+
+    /// The gain adaptation settings, if this controller has them switched on.
+    pub fn adaptation(&self) -> Option<&AdaptationConfig> {
+        match self {
+            Self::Msta { adaptation, .. } | Self::PiAgc { adaptation, .. } => adaptation.as_ref(),
+            _ => None,
         }
     }
 }

@@ -50,13 +50,14 @@ impl<const AGC: bool> Law for PiLaw<AGC> {
                 ki,
                 integral_window_m,
                 compensator,
+                adaptation,
             } if AGC => Some((
                 PiParams {
                     kp,
                     ki,
                     window_m: integral_window_m,
                 },
-                OutputSpec::Agc(compensator),
+                OutputSpec::agc(compensator, adaptation),
             )),
             _ => None,
         }

@@ -94,6 +94,7 @@ impl PiDesign {
             ki: self.ki,
             integral_window_m: self.integral_window_m,
             compensator: Compensator::Agc,
+            adaptation: None,
         }
     }
 }

@@ -13,7 +13,7 @@ use super::robust::{
     RobustnessOptions, RobustnessReport, SweepPlants, robustness_check_inner, worst_over,
 };
 use super::sweep::{MstaParams, Step, SweepError, SweepResult, sweep_inner};
-use crate::control::{Compensator, ControllerConfig, DriveModel};
+use crate::control::{AdaptationConfig, Compensator, ControllerConfig, DriveModel};
 use crate::error::ScenarioError;
 use crate::params::PlantParams;
 
@@ -53,6 +53,10 @@ pub struct CommissionOptions {
     /// e_unit of (9.1), m (SPEC §2: 1 mm).
     pub error_unit_m: f64,
     pub compensator: Compensator,
+    /// Online K̂_vA correction of the swept and final M-STA (issue #15);
+    /// `None` (the default): off.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<AdaptationConfig>,
     pub overrides: Overrides,
     /// The plants the sweeps judge each point on (nominal, or the worst of
     /// nominal and the combined corners). Verification stays nominal.
@@ -71,6 +75,7 @@ impl Default for CommissionOptions {
             window_floor_m: 1e-6,
             error_unit_m: 1e-3,
             compensator: Compensator::Agc,
+            adaptation: None,
             overrides: Overrides::default(),
             sweep_plants: SweepPlants::Nominal,
             robustness: Some(RobustnessOptions::default()),
@@ -97,6 +102,9 @@ impl CommissionOptions {
             if v.is_some_and(|x| !(x.is_finite() && x > 0.0)) {
                 return Err(ScenarioError::new(name, "must be a positive length in m"));
             }
+        }
+        if let Some(a) = &self.adaptation {
+            a.validate("adaptation")?;
         }
         let base = MstaParams::step2_start(1.0, self.error_unit_m, self.compensator);
         let o = &self.overrides;
@@ -173,8 +181,10 @@ where
     let plants = opts.sweep_plants.plants(nominal);
     let on_sweep_plants = |c: &ControllerConfig| worst_over(&plants, c, eval);
 
-    let start =
-        MstaParams::step2_start(opts.gamma_bar_grid.min, opts.error_unit_m, opts.compensator);
+    let start = MstaParams {
+        adaptation: opts.adaptation,
+        ..MstaParams::step2_start(opts.gamma_bar_grid.min, opts.error_unit_m, opts.compensator)
+    };
     let gammas = gamma_bar_grid(&opts.gamma_bar_grid)?;
     let s2 = run_step(
         Step::GammaBar,

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::metrics::{Outcome, PointMetrics};
 use super::progress::{Cancelled, Progress};
-use crate::control::{Compensator, ControllerConfig};
+use crate::control::{AdaptationConfig, Compensator, ControllerConfig};
 use crate::error::ScenarioError;
 
 /// The three tuning knobs of the M-STA (9.1)–(9.3) plus its fixed settings.
@@ -18,6 +18,9 @@ pub struct MstaParams {
     pub integral_window_m: f64,
     pub error_unit_m: f64,
     pub compensator: Compensator,
+    /// Online K̂_vA correction (issue #15); `None` (the default): off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<AdaptationConfig>,
 }
 
 impl MstaParams {
@@ -29,6 +32,7 @@ impl MstaParams {
             integral_window_m: 0.0,
             error_unit_m,
             compensator,
+            adaptation: None,
         }
     }
 
@@ -41,12 +45,14 @@ impl MstaParams {
                 integral_window_m,
                 error_unit_m,
                 compensator,
+                adaptation,
             } => Some(Self {
                 gamma_bar,
                 delta,
                 integral_window_m,
                 error_unit_m,
                 compensator,
+                adaptation,
             }),
             _ => None,
         }
@@ -59,6 +65,7 @@ impl MstaParams {
             integral_window_m: self.integral_window_m,
             error_unit_m: self.error_unit_m,
             compensator: self.compensator,
+            adaptation: self.adaptation,
         }
     }
 

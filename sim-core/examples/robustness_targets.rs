@@ -1,0 +1,210 @@
+//! The targets of issue #15, measured (a benchmark, not a test): on axis 2 /
+//! TC1 and axis 3 / TC3, with every recommendation of the tuning assist
+//! accepted, the M-STA's nominal max error, its worst case over the corner
+//! plants (as a multiple of nominal), the Monte Carlo median/p90 of the max
+//! error next to the PI benchmark's, and the max error per cycle of a
+//! three-cycle run with the true K_vA 15 % below/above the data sheet.
+//! Every variant runs side by side in one invocation:
+//!
+//!     cargo run -p sim-core --release --example robustness_targets
+//!     cargo run -p sim-core --release --example robustness_targets -- --samples 48 --seed 2
+//!
+//! Variants: today's default (nominal sweeps, no adaptation), the same
+//! parameters with the adaptive AGC (`"adaptation": {}`, defaults), the
+//! corner sweeps (`--robust-sweeps`, safety factor 1) and both together.
+
+use sim_core::control::seed_tables::{TestCase, seed_scenario};
+use sim_core::control::{AdaptationConfig, ControllerConfig, DriveModel};
+use sim_core::sim::run_with_drive;
+use sim_core::tuning::{
+    CommissionOptions, ControllerRobustness, Criteria, MstaParams, Progress, RobustnessOptions,
+    ScenarioEval, SweepPlants, benchmark_for, commission_scenario, robustness_check,
+};
+use sim_core::{RunOptions, Scenario};
+
+/// A variant of the commissioning path.
+struct Variant {
+    name: &'static str,
+    plants: SweepPlants,
+    safety_factor: f64,
+    adaptation: bool,
+}
+
+const VARIANTS: [Variant; 4] = [
+    Variant {
+        name: "M-STA, today's default",
+        plants: SweepPlants::Nominal,
+        safety_factor: 0.5,
+        adaptation: false,
+    },
+    Variant {
+        name: "M-STA default + adaptation",
+        plants: SweepPlants::Nominal,
+        safety_factor: 0.5,
+        adaptation: true,
+    },
+    Variant {
+        name: "M-STA corner sweeps (safety 1)",
+        plants: SweepPlants::Corners,
+        safety_factor: 1.0,
+        adaptation: false,
+    },
+    Variant {
+        name: "M-STA corner sweeps + adaptation",
+        plants: SweepPlants::Corners,
+        safety_factor: 1.0,
+        adaptation: true,
+    },
+];
+
+fn mm(m: f64) -> String {
+    format!("{:.3}", m * 1e3)
+}
+
+fn parse_args() -> RobustnessOptions {
+    let mut o = RobustnessOptions::default();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    for w in args.windows(2) {
+        match w[0].as_str() {
+            "--samples" => o.samples = w[1].parse().expect("--samples N"),
+            "--seed" => o.seed = w[1].parse().expect("--seed S"),
+            _ => {}
+        }
+    }
+    o
+}
+
+/// The final parameters the commissioning recommends for `v` (adaptation
+/// on in the sweeps too, when the variant has it).
+fn commissioned(sc: &Scenario, v: &Variant) -> ControllerConfig {
+    let opts = CommissionOptions {
+        sweep_plants: v.plants,
+        criteria: Criteria {
+            safety_factor: v.safety_factor,
+            ..Criteria::default()
+        },
+        adaptation: v.adaptation.then(AdaptationConfig::default),
+        robustness: None,
+        ..CommissionOptions::default()
+    };
+    let r = commission_scenario(sc, None, &opts, &Progress::new()).expect("commissioning");
+    r.final_params.to_config()
+}
+
+/// Max error per cycle of `repeat` cycles with true K_vA = factor × K̂_vA.
+fn per_cycle_max(sc: &Scenario, c: &ControllerConfig, factor: f64, repeat: u32) -> Vec<f64> {
+    let mut s = sc.clone();
+    s.controller = c.clone();
+    let drive = DriveModel::from_plant(&s.plant);
+    s.plant.valve.k_va *= factor;
+    s.reference.repeat = repeat;
+    s.sim.duration_s = s.reference.pass_s() * f64::from(repeat);
+    let r = run_with_drive(
+        &s,
+        drive,
+        &RunOptions {
+            trace_every: 1,
+            max_samples: 0,
+        },
+    )
+    .expect("run");
+    r.cycles.iter().map(|m| m.max_error_m).collect()
+}
+
+fn row(r: &ControllerRobustness) -> String {
+    let nominal = r.corners[0]
+        .outcome
+        .metrics()
+        .map_or(f64::NAN, |m| m.max_error_m);
+    let worst = r
+        .corners
+        .iter()
+        .filter_map(|c| c.outcome.metrics().map(|m| (m.max_error_m, &c.case.name)))
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    let (w, case) = worst.map_or((f64::NAN, "-".to_string()), |(w, n)| (w, n.clone()));
+    let kva = |name: &str| {
+        r.corners
+            .iter()
+            .find(|c| c.case.name.contains("valve gain") && c.case.name.contains(name))
+            .and_then(|c| c.outcome.metrics())
+            .map_or("-".into(), |m| mm(m.max_error_m))
+    };
+    let mc = r
+        .max_error_m
+        .map_or("-".into(), |d| format!("{} / {}", mm(d.p50), mm(d.p90)));
+    let failing: Vec<&str> = r
+        .corners
+        .iter()
+        .chain(&r.monte_carlo)
+        .filter(|c| !c.outcome.is_stable())
+        .map(|c| c.case.name.as_str())
+        .collect();
+    format!(
+        "| {} | {} | {} ({case}) | {:.1}× | {mc} | {} / {} | {} |",
+        r.label,
+        mm(nominal),
+        mm(w),
+        w / nominal,
+        kva("-15"),
+        kva("+15"),
+        if failing.is_empty() {
+            "none".into()
+        } else {
+            failing.join(", ")
+        }
+    )
+}
+
+fn main() {
+    let ropts = parse_args();
+    println!(
+        "Robustness check: 14 corners + {} Monte Carlo plants, seed {}; max errors in mm.\n",
+        ropts.samples, ropts.seed
+    );
+    for (tc, axis) in [
+        (TestCase::Tc1, "axis 2 / TC1"),
+        (TestCase::Tc3, "axis 3 / TC3"),
+    ] {
+        let placeholder = MstaParams::step2_start(1.0, 1e-3, Default::default()).to_config();
+        let sc = seed_scenario(tc, &placeholder).expect("preset scenario");
+        let bench = benchmark_for(&sc).expect("PI benchmark design");
+        let mut list: Vec<(String, ControllerConfig)> = VARIANTS
+            .iter()
+            .map(|v| (v.name.to_string(), commissioned(&sc, v)))
+            .collect();
+        list.push(("PI benchmark".into(), bench.controller.clone()));
+        let ev = ScenarioEval::new(&sc);
+        let eval = |p: &sim_core::params::PlantParams, c: &ControllerConfig| ev.run(p, c);
+        let report =
+            robustness_check(&sc.plant, &list, &ropts, &eval, &Progress::new()).expect("check");
+        println!("### {axis}\n");
+        println!(
+            "| controller | nominal max e | worst corner (case) | worst/nominal | MC median / p90 | K_vA −15 % / +15 % | unstable |"
+        );
+        println!("|---|---|---|---|---|---|---|");
+        for r in &report.controllers {
+            println!("{}", row(r));
+        }
+        println!("\nParameters:");
+        for (name, c) in &list {
+            println!("- {name}: {}", serde_json::to_string(c).unwrap_or_default());
+        }
+        println!("\nMax error per cycle (3 cycles), true K_vA −15 % / nominal / +15 %:\n");
+        println!("| controller | −15 % | nominal | +15 % |");
+        println!("|---|---|---|---|");
+        for (name, c) in &list {
+            let cells: Vec<String> = [0.85, 1.0, 1.15]
+                .iter()
+                .map(|&f| {
+                    per_cycle_max(&sc, c, f, 3)
+                        .iter()
+                        .map(|&m| mm(m))
+                        .collect::<Vec<_>>()
+                        .join(" → ")
+                })
+                .collect();
+            println!("| {name} | {} |", cells.join(" | "));
+        }
+        println!();
+    }
+}

@@ -1,0 +1,165 @@
+//! The adaptive AGC (issue #15) in closed loop on the axis-2 / TC1 preset:
+//! it learns a true K_vA that differs from the data sheet's K̂_vA, holds at
+//! standstill, switches off to exactly the non-adaptive controller, and its
+//! settings are validated and survive a retune as documented.
+
+use sim_core::control::seed_tables::{TestCase, seed_scenario};
+use sim_core::control::{AdaptationConfig, ControllerConfig, DriveModel};
+use sim_core::sim::run_with_drive;
+use sim_core::{RunOptions, Scenario, Simulation};
+
+/// The tuning assist's TC1 recommendation (docs/tuning.md), adaptive or not.
+fn msta(adaptation: Option<AdaptationConfig>) -> ControllerConfig {
+    ControllerConfig::Msta {
+        gamma_bar: 6.35,
+        delta: 4.6,
+        integral_window_m: 2.45e-4,
+        error_unit_m: 1e-3,
+        compensator: Default::default(),
+        adaptation,
+    }
+}
+
+/// TC1 with `cycles` passes and a true K_vA = `factor` × the data sheet's.
+fn scenario(c: &ControllerConfig, factor: f64, cycles: u32) -> (Scenario, DriveModel) {
+    let mut s = seed_scenario(TestCase::Tc1, c).expect("preset");
+    let drive = DriveModel::from_plant(&s.plant);
+    s.plant.valve.k_va *= factor;
+    s.reference.repeat = cycles;
+    s.sim.duration_s = s.reference.pass_s() * f64::from(cycles);
+    (s, drive)
+}
+
+/// ρ̂ after every sample.
+fn ratios(c: &ControllerConfig, factor: f64, cycles: u32) -> Vec<(f64, [f64; 2])> {
+    let (s, drive) = scenario(c, factor, cycles);
+    let mut sim = Simulation::with_drive(&s, drive).expect("sim");
+    (0..s.sim.steps())
+        .map(|_| {
+            let t = sim.step().expect("step").t_s;
+            (t, sim.gain_correction().expect("adaptive"))
+        })
+        .collect()
+}
+
+#[test]
+fn learns_a_valve_gain_above_and_below_the_data_sheet() {
+    let on = msta(Some(AdaptationConfig::default()));
+    for factor in [0.85, 1.15] {
+        let r = ratios(&on, factor, 3);
+        let [up, down] = r.last().expect("samples").1;
+        for (dir, v) in [("extension", up), ("retraction", down)] {
+            assert!(
+                (v - factor).abs() < 0.03 * factor,
+                "K_vA ×{factor}: {dir} ρ̂ = {v:.4}"
+            );
+        }
+    }
+}
+
+#[test]
+fn nominal_plant_stays_near_the_data_sheet_and_standstill_holds() {
+    let r = ratios(&msta(Some(AdaptationConfig::default())), 1.0, 2);
+    let worst = r
+        .iter()
+        .flat_map(|(_, g)| g.iter())
+        .map(|v| (v - 1.0).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 0.02,
+        "ρ̂ strayed {worst:.4} from 1 on the nominal plant"
+    );
+    // TC1 dwells 1 s before its first move: nothing may be learnt there.
+    assert!(
+        r.iter()
+            .take_while(|(t, _)| *t < 1.0)
+            .all(|(_, g)| *g == [1.0, 1.0])
+    );
+}
+
+#[test]
+fn disabled_or_neutral_adaptation_is_bit_for_bit_the_plain_agc() {
+    let run = |c: &ControllerConfig| {
+        let (s, drive) = scenario(c, 1.15, 1);
+        run_with_drive(&s, drive, &RunOptions::default())
+            .expect("run")
+            .trace
+    };
+    let plain = run(&msta(None));
+    // A zero correction range keeps ρ̂ = 1 exactly: the adaptive path then
+    // divides by exactly 1 and must reproduce the plain AGC sample by sample.
+    let neutral = msta(Some(AdaptationConfig {
+        max_correction: 0.0,
+        ..Default::default()
+    }));
+    assert_eq!(plain, run(&neutral));
+    let adaptive = run(&msta(Some(AdaptationConfig::default())));
+    assert_ne!(
+        plain, adaptive,
+        "adaptation changed nothing on a +15 % K_vA plant"
+    );
+}
+
+#[test]
+fn absent_adaptation_stays_absent_and_defaults_fill_an_empty_object() {
+    let doc = serde_json::json!({"kind": "msta", "gamma_bar": 4.0, "delta": 8.0});
+    let c: ControllerConfig = serde_json::from_value(doc).unwrap();
+    assert!(c.adaptation().is_none());
+    assert!(
+        serde_json::to_value(&c)
+            .unwrap()
+            .get("adaptation")
+            .is_none()
+    );
+    let doc = serde_json::json!({"kind": "pi_agc", "kp": 4.0, "ki": 1.0, "adaptation": {}});
+    let c: ControllerConfig = serde_json::from_value(doc).unwrap();
+    assert_eq!(c.adaptation(), Some(&AdaptationConfig::default()));
+}
+
+#[test]
+fn bad_settings_name_the_field() {
+    let bad = msta(Some(AdaptationConfig {
+        min_opening: 1.5,
+        ..Default::default()
+    }));
+    let e = bad.validate("controller").unwrap_err();
+    assert!(
+        e.to_string().contains("controller.adaptation.min_opening"),
+        "{e}"
+    );
+    let doc = serde_json::json!({"kind": "msta", "gamma_bar": 4.0, "delta": 8.0,
+        "compensator": "none", "adaptation": {}});
+    let c: ControllerConfig = serde_json::from_value(doc).unwrap();
+    let e = c.validate("controller").unwrap_err();
+    assert!(e.to_string().contains("controller.adaptation"), "{e}");
+}
+
+#[test]
+fn retune_keeps_the_learnt_gain_unless_the_adaptation_changes() {
+    let on = msta(Some(AdaptationConfig::default()));
+    let (s, drive) = scenario(&on, 1.15, 1);
+    let mut sim = Simulation::with_drive(&s, drive).expect("sim");
+    for _ in 0..s.sim.steps() {
+        sim.step().expect("step");
+    }
+    let learnt = sim.gain_correction().expect("adaptive");
+    assert!(learnt[0] > 1.05, "{learnt:?}");
+    let mut more_gain = on.clone();
+    if let ControllerConfig::Msta { gamma_bar, .. } = &mut more_gain {
+        *gamma_bar = 8.0;
+    }
+    sim.set_controller(&more_gain).unwrap();
+    assert_eq!(sim.gain_correction(), Some(learnt));
+    let slower = msta(Some(AdaptationConfig {
+        time_constant_s: 3.0,
+        ..Default::default()
+    }));
+    sim.set_controller(&slower).unwrap();
+    assert_eq!(
+        sim.gain_correction(),
+        Some([1.0, 1.0]),
+        "new settings reset"
+    );
+    sim.set_controller(&msta(None)).unwrap();
+    assert_eq!(sim.gain_correction(), None, "switched off");
+}
