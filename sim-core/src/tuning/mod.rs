@@ -27,9 +27,9 @@ pub use metrics::{Outcome, PointMetrics};
 pub use progress::{Cancelled, Progress, ProgressSnapshot};
 pub use recommend::{Criteria, PointVerdict, Recommendation, Targets, recommend};
 pub use robust::{
-    CaseResult, ControllerRobustness, Distribution, PerturbationRanges, PlantCase,
-    RobustnessOptions, RobustnessReport, SweepPlants, Worst, combined_corners, corner_cases,
-    monte_carlo_case, plant_cases, robustness_check, worst_over,
+    CaseResult, CaseVerdict, ControllerRobustness, Distribution, PerturbationRanges, PlantCase,
+    RobustnessOptions, RobustnessReport, SweepPlants, VerdictThresholds, Worst, combined_corners,
+    corner_cases, monte_carlo_case, plant_cases, robustness_check, worst_over,
 };
 pub use scenario_eval::{Benchmark, ScenarioEval, benchmark_for, commission_scenario};
 pub use sweep::{MstaParams, Step, SweepError, SweepPoint, SweepResult, sweep};

@@ -325,11 +325,140 @@ pub fn plant_cases(r: &PerturbationRanges, seed: u64, samples: usize) -> Vec<Pla
     v
 }
 
+/// When a completed case is still *not acceptable* (issue #15): the thresholds
+/// are stated in every report and can be changed per request.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VerdictThresholds {
+    /// Largest share of the time with u_v at ±1 (0.05): beyond it the
+    /// controller has lost authority for a noticeable part of the program.
+    pub max_saturation_share: f64,
+    /// The chattering index may reach this multiple of the nominal case's (3) …
+    pub chatter_factor: f64,
+    /// … or exceed it by this much, whichever is larger, 1/s (2: the default
+    /// sensor noise alone adds about 1/s on axis 2 / TC1).
+    pub chatter_allowance_per_s: f64,
+    /// Largest max error as a multiple of the nominal case's (5; 0: not judged).
+    pub max_error_factor: f64,
+}
+
+impl Default for VerdictThresholds {
+    fn default() -> Self {
+        Self {
+            max_saturation_share: 0.05,
+            chatter_factor: 3.0,
+            chatter_allowance_per_s: 2.0,
+            max_error_factor: 5.0,
+        }
+    }
+}
+
+impl VerdictThresholds {
+    pub fn validate(&self, prefix: &str) -> Result<(), ScenarioError> {
+        check(
+            prefix,
+            "max_saturation_share",
+            self.max_saturation_share,
+            0.0,
+            1.0,
+        )?;
+        check(prefix, "chatter_factor", self.chatter_factor, 1.0, 1e3)?;
+        check(
+            prefix,
+            "chatter_allowance_per_s",
+            self.chatter_allowance_per_s,
+            0.0,
+            1e6,
+        )?;
+        check(prefix, "max_error_factor", self.max_error_factor, 0.0, 1e6)
+    }
+
+    /// The chattering index limit for a controller whose nominal case has `nominal`.
+    pub fn chatter_limit(&self, nominal: f64) -> f64 {
+        (nominal * self.chatter_factor).max(nominal + self.chatter_allowance_per_s)
+    }
+
+    /// Judge one case against the nominal case's metrics (`None`: the
+    /// nominal case failed, so only the absolute thresholds apply).
+    pub fn judge(&self, outcome: &Outcome, nominal: Option<&PointMetrics>) -> CaseVerdict {
+        let Some(m) = outcome.metrics() else {
+            return CaseVerdict::rejected(vec!["the run failed or diverged".into()]);
+        };
+        let mut why = Vec::new();
+        if m.limit_cycle_detected {
+            why.push("a limit cycle (sustained oscillation) at standstill".into());
+        }
+        if m.saturation_share > self.max_saturation_share {
+            why.push(format!(
+                "the valve command saturates {:.1} % of the time (limit {:.1} %)",
+                m.saturation_share * 100.0,
+                self.max_saturation_share * 100.0
+            ));
+        }
+        let chatter_limit = self.chatter_limit(nominal.map_or(0.0, |n| n.chattering_index_per_s));
+        if m.chattering_index_per_s > chatter_limit {
+            why.push(format!(
+                "the valve command chatters ({:.2}/s total variation, limit {:.2}/s)",
+                m.chattering_index_per_s, chatter_limit
+            ));
+        }
+        if let Some(n) = nominal
+            && self.max_error_factor > 0.0
+            && m.max_error_m > self.max_error_factor * n.max_error_m
+        {
+            why.push(format!(
+                "the max error is {:.1}× the nominal plant's ({:.3} mm against {:.3} mm, limit {}×)",
+                m.max_error_m / n.max_error_m,
+                m.max_error_m * 1e3,
+                n.max_error_m * 1e3,
+                self.max_error_factor
+            ));
+        }
+        if why.is_empty() {
+            CaseVerdict {
+                acceptable: true,
+                reasons: why,
+            }
+        } else {
+            CaseVerdict::rejected(why)
+        }
+    }
+}
+
+/// Verdict on one robustness case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseVerdict {
+    pub acceptable: bool,
+    /// Every threshold the case breaks, in plain words (empty if acceptable).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub reasons: Vec<String>,
+}
+
+impl Default for CaseVerdict {
+    fn default() -> Self {
+        Self {
+            acceptable: true,
+            reasons: Vec::new(),
+        }
+    }
+}
+
+impl CaseVerdict {
+    fn rejected(reasons: Vec<String>) -> Self {
+        Self {
+            acceptable: false,
+            reasons,
+        }
+    }
+}
+
 /// Options of a robustness check.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobustnessOptions {
     pub ranges: PerturbationRanges,
+    /// When a completed case is not acceptable.
+    pub thresholds: VerdictThresholds,
     /// Number of Monte Carlo samples (24).
     pub samples: usize,
     /// Seed of the Monte Carlo draws and the noise.
@@ -340,6 +469,7 @@ impl Default for RobustnessOptions {
     fn default() -> Self {
         Self {
             ranges: PerturbationRanges::default(),
+            thresholds: VerdictThresholds::default(),
             samples: 24,
             seed: 1,
         }
@@ -352,6 +482,7 @@ pub const MAX_SAMPLES: usize = 2000;
 impl RobustnessOptions {
     pub fn validate(&self, prefix: &str) -> Result<(), ScenarioError> {
         self.ranges.validate(&format!("{prefix}.ranges"))?;
+        self.thresholds.validate(&format!("{prefix}.thresholds"))?;
         if self.samples > MAX_SAMPLES {
             return Err(ScenarioError::new(
                 format!("{prefix}.samples"),
@@ -372,6 +503,11 @@ impl RobustnessOptions {
 pub struct CaseResult {
     pub case: PlantCase,
     pub outcome: Outcome,
+    /// Against the report's [`VerdictThresholds`] (issue #15). Reports
+    /// stored before the verdict existed read as acceptable; their
+    /// `not_acceptable` lists are empty.
+    #[serde(default)]
+    pub verdict: CaseVerdict,
 }
 
 /// Summary statistics of one figure over the completed runs.
@@ -423,6 +559,13 @@ pub struct ControllerRobustness {
     pub worst_max_error: Option<Worst>,
     /// Names of cases that diverged or limit-cycled.
     pub unstable_cases: Vec<String>,
+    /// Names of cases that are not acceptable: unstable, or beyond a
+    /// saturation, chattering or error threshold (issue #15).
+    #[serde(default)]
+    pub not_acceptable: Vec<String>,
+    /// Share of the Monte Carlo cases that are acceptable (`None` if none ran).
+    #[serde(default)]
+    pub monte_carlo_acceptable_share: Option<f64>,
     /// Distributions over the Monte Carlo cases that completed.
     pub rms_error_m: Option<Distribution>,
     pub max_error_m: Option<Distribution>,
@@ -446,15 +589,43 @@ fn worst(cases: &[&CaseResult], f: impl Fn(&PointMetrics) -> f64) -> Option<Wors
         })
 }
 
+impl ControllerRobustness {
+    /// Summarise one controller's cases (`corners` nominal first, then the
+    /// Monte Carlo cases), judging each against `thresholds`.
+    pub fn from_cases(
+        label: &str,
+        controller: &ControllerConfig,
+        corners: Vec<CaseResult>,
+        monte_carlo: Vec<CaseResult>,
+        thresholds: &VerdictThresholds,
+    ) -> Self {
+        let n = corners.len();
+        let mut all = corners;
+        all.extend(monte_carlo);
+        summarise(label, controller, all, n, thresholds)
+    }
+}
+
+/// Judge every case against the controller's nominal case (the first).
+fn judge_all(results: &mut [CaseResult], t: &VerdictThresholds) {
+    let nominal = results.first().and_then(|c| c.outcome.metrics()).copied();
+    for c in results {
+        c.verdict = t.judge(&c.outcome, nominal.as_ref());
+    }
+}
+
 fn summarise(
     label: &str,
     controller: &ControllerConfig,
-    results: Vec<CaseResult>,
+    mut results: Vec<CaseResult>,
     n_corners: usize,
+    thresholds: &VerdictThresholds,
 ) -> ControllerRobustness {
+    judge_all(&mut results, thresholds);
     let mut corners = results;
     let monte_carlo = corners.split_off(n_corners.min(corners.len()));
     let all: Vec<&CaseResult> = corners.iter().chain(monte_carlo.iter()).collect();
+    let mc_ok = monte_carlo.iter().filter(|c| c.verdict.acceptable).count();
     let mc_metric = |f: fn(&PointMetrics) -> f64| {
         let v: Vec<f64> = monte_carlo
             .iter()
@@ -472,6 +643,13 @@ fn summarise(
             .filter(|c| !c.outcome.is_stable())
             .map(|c| c.case.name.clone())
             .collect(),
+        not_acceptable: all
+            .iter()
+            .filter(|c| !c.verdict.acceptable)
+            .map(|c| c.case.name.clone())
+            .collect(),
+        monte_carlo_acceptable_share: (!monte_carlo.is_empty())
+            .then(|| mc_ok as f64 / monte_carlo.len() as f64),
         rms_error_m: mc_metric(|m| m.rms_error_m),
         max_error_m: mc_metric(|m| m.max_error_m),
         corners,
@@ -528,6 +706,8 @@ where
             Some(CaseResult {
                 case: case.clone(),
                 outcome,
+                // Judged once the controller's nominal case is known.
+                verdict: CaseVerdict::default(),
             })
         })
         .collect();
@@ -543,11 +723,99 @@ where
                 .next()
                 .map(<[CaseResult]>::to_vec)
                 .unwrap_or_default();
-            summarise(label, cfg, chunk, n_corners)
+            summarise(label, cfg, chunk, n_corners, &opts.thresholds)
         })
         .collect();
     Ok(RobustnessReport {
         options: *opts,
         controllers,
     })
+}
+
+#[cfg(test)]
+mod verdict_tests {
+    use super::*;
+
+    fn ok(max_error_m: f64, chatter: f64, saturation_share: f64) -> Outcome {
+        Outcome::Ok(PointMetrics {
+            rms_error_m: max_error_m / 2.0,
+            max_error_m,
+            steady_state_error_m: 1e-5,
+            chattering_index_per_s: chatter,
+            limit_cycle_detected: false,
+            saturation_share,
+        })
+    }
+
+    fn case(name: &str, outcome: Outcome) -> CaseResult {
+        CaseResult {
+            case: PlantCase::named(name),
+            outcome,
+            verdict: CaseVerdict::default(),
+        }
+    }
+
+    /// Axis 2 / TC1's "fast and soft" corner as measured before issue #15:
+    /// stable (no divergence, no dwell limit cycle) but 13 % saturated,
+    /// 5.9/s chattering and 31× the nominal max error.
+    #[test]
+    fn a_stable_case_saturating_13_percent_is_not_acceptable() {
+        let cfg: ControllerConfig = serde_json::from_value(serde_json::json!(
+            {"kind": "msta", "gamma_bar": 6.35, "delta": 4.6}
+        ))
+        .unwrap();
+        let r = ControllerRobustness::from_cases(
+            "msta",
+            &cfg,
+            vec![
+                case("nominal", ok(0.59e-3, 0.21, 0.0)),
+                case("sensor noise", ok(0.59e-3, 1.25, 0.0)),
+                case("combined: fast and soft", ok(18.6e-3, 5.9, 0.13)),
+            ],
+            vec![case("monte carlo #0", ok(2.1e-3, 0.3, 0.0))],
+            &VerdictThresholds::default(),
+        );
+        assert!(r.unstable_cases.is_empty(), "it does not diverge");
+        assert_eq!(
+            r.not_acceptable,
+            vec!["combined: fast and soft".to_string()]
+        );
+        let v = &r.corners[2].verdict;
+        assert!(!v.acceptable);
+        assert_eq!(v.reasons.len(), 3, "{:?}", v.reasons);
+        assert!(v.reasons[0].contains("saturates 13.0 %"), "{:?}", v.reasons);
+        assert!(v.reasons[1].contains("chatters"), "{:?}", v.reasons);
+        assert!(v.reasons[2].contains("31.5×"), "{:?}", v.reasons);
+        assert!(
+            r.corners[1].verdict.acceptable,
+            "noise alone is within the allowance"
+        );
+        assert_eq!(r.monte_carlo_acceptable_share, Some(1.0));
+    }
+
+    #[test]
+    fn thresholds_are_configurable_and_validated() {
+        let lenient = VerdictThresholds {
+            max_saturation_share: 0.2,
+            chatter_factor: 100.0,
+            max_error_factor: 0.0,
+            ..Default::default()
+        };
+        let nominal = ok(0.59e-3, 0.21, 0.0);
+        let v = lenient.judge(&ok(18.6e-3, 5.9, 0.13), nominal.metrics());
+        assert!(v.acceptable, "{:?}", v.reasons);
+        let failed = Outcome::Failed {
+            message: "diverged".into(),
+        };
+        assert!(!lenient.judge(&failed, nominal.metrics()).acceptable);
+        let bad = VerdictThresholds {
+            max_saturation_share: 1.5,
+            ..Default::default()
+        };
+        let e = bad.validate("robustness.thresholds").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("robustness.thresholds.max_saturation_share")
+        );
+    }
 }

@@ -116,6 +116,7 @@ fn sample_robustness() -> sim_core::tuning::RobustnessReport {
     let result = |name: &str, outcome: Outcome| CaseResult {
         case: case(name),
         outcome,
+        verdict: CaseVerdict::default(),
     };
     let msta: sim_core::control::ControllerConfig = serde_json::from_value(serde_json::json!(
         {"kind": "msta", "gamma_bar": 4.0, "delta": 8.0, "integral_window_m": 2e-4}
@@ -126,32 +127,7 @@ fn sample_robustness() -> sim_core::tuning::RobustnessReport {
     ))
     .unwrap();
     let summarise = |label: &str, c, corners: Vec<CaseResult>, mc: Vec<CaseResult>| {
-        let all: Vec<&CaseResult> = corners.iter().chain(&mc).collect();
-        let worst = |f: fn(&PointMetrics) -> f64| {
-            all.iter()
-                .filter_map(|k| k.outcome.metrics().map(|m| (k.case.name.clone(), f(m))))
-                .max_by(|a, b| a.1.total_cmp(&b.1))
-                .map(|(case, value_m)| Worst { case, value_m })
-        };
-        let mc_max: Vec<f64> = mc
-            .iter()
-            .filter_map(|k| k.outcome.metrics().map(|m| m.max_error_m))
-            .collect();
-        ControllerRobustness {
-            label: label.into(),
-            controller: c,
-            worst_rms_error: worst(|m| m.rms_error_m),
-            worst_max_error: worst(|m| m.max_error_m),
-            unstable_cases: all
-                .iter()
-                .filter(|k| !k.outcome.is_stable())
-                .map(|k| k.case.name.clone())
-                .collect(),
-            rms_error_m: None,
-            max_error_m: Distribution::of(&mc_max),
-            corners,
-            monte_carlo: mc,
-        }
+        ControllerRobustness::from_cases(label, &c, corners, mc, &VerdictThresholds::default())
     };
     RobustnessReport {
         options: RobustnessOptions::default(),
