@@ -71,7 +71,14 @@ fn tune_prints_the_sheet_with_the_recommended_parameters() {
 
 #[test]
 fn tune_puts_the_robustness_check_and_overrides_on_the_sheet() {
-    let sheet = tune_axis2(&["--samples", "2", "--gamma-bar", "3"]);
+    let sheet = tune_axis2(&[
+        "--samples",
+        "2",
+        "--gamma-bar",
+        "3",
+        "--max-saturation-share",
+        "0.2",
+    ]);
     let step2 = &sheet["choices"][0];
     assert_eq!(
         (step2["exported"].as_f64(), &step2["accepted"]),
@@ -94,6 +101,24 @@ fn tune_puts_the_robustness_check_and_overrides_on_the_sheet() {
     assert!(
         msta["worst_max_error_m"].as_f64().unwrap()
             >= msta["nominal_max_error_m"].as_f64().unwrap()
+    );
+    // Issue #15: the verdict's thresholds and its findings are on the sheet.
+    assert_eq!(rob["thresholds"]["max_saturation_share"], 0.2);
+    assert!(msta["not_acceptable"].is_array(), "{msta}");
+}
+
+#[test]
+fn invalid_verdict_thresholds_exit_2_naming_the_field() {
+    let out = bin()
+        .args(["tune", "--max-saturation-share", "2", "--quiet"])
+        .arg(example("axis2_tc1_pi.json"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("robustness.thresholds.max_saturation_share"),
+        "{err}"
     );
 }
 

@@ -15,7 +15,7 @@ use clap::Args;
 use sim_core::control::ControllerConfig;
 use sim_core::tuning::{
     CommissionOptions, CommissioningReport, Progress, RobustnessOptions, SweepError, SweepPlants,
-    benchmark_for, commission_scenario,
+    VerdictThresholds, benchmark_for, commission_scenario,
 };
 use sim_core::{RunOptions, Scenario, SimError};
 use web::sheet::{self, Context, ExportOptions, Format, LogEntry, Precision, Sheet};
@@ -60,6 +60,14 @@ pub struct TuneArgs {
     /// margin and 1 is reasonable).
     #[arg(long, value_name = "F")]
     pub safety_factor: Option<f64>,
+    /// Robustness verdict: a case saturating longer than this share of the
+    /// time is not acceptable (default 0.05).
+    #[arg(long, value_name = "SHARE")]
+    pub max_saturation_share: Option<f64>,
+    /// Robustness verdict: a case whose max error exceeds this multiple of
+    /// the nominal plant's is not acceptable (default 0: not judged).
+    #[arg(long, value_name = "F")]
+    pub max_error_factor: Option<f64>,
     /// Sheet format on stdout: json (default), csv, html, st, plcopen.
     #[arg(long, default_value = "json")]
     pub format: String,
@@ -137,9 +145,17 @@ fn options(a: &TuneArgs) -> CommissionOptions {
     if let Some(f) = a.safety_factor {
         o.criteria.safety_factor = f;
     }
+    let mut thresholds = VerdictThresholds::default();
+    if let Some(v) = a.max_saturation_share {
+        thresholds.max_saturation_share = v;
+    }
+    if let Some(v) = a.max_error_factor {
+        thresholds.max_error_factor = v;
+    }
     o.robustness = (!a.no_robustness).then_some(RobustnessOptions {
         samples: a.samples,
         seed: a.seed,
+        thresholds,
         ..RobustnessOptions::default()
     });
     o

@@ -34,7 +34,7 @@ impl OutputSpec {
 #[derive(Debug, Clone)]
 enum OutputMap {
     Agc(GainCompensator),
-    AdaptiveAgc(GainCompensator, GainAdapter),
+    AdaptiveAgc(GainCompensator, Box<GainAdapter>),
     Directional { kf_pos: f64, kf_neg: f64 },
 }
 
@@ -42,9 +42,10 @@ impl OutputMap {
     fn new(spec: OutputSpec, drive: &DriveModel) -> Self {
         match spec {
             OutputSpec::Agc(mode) => Self::Agc(GainCompensator::new(drive, mode)),
-            OutputSpec::AdaptiveAgc(mode, cfg) => {
-                Self::AdaptiveAgc(GainCompensator::new(drive, mode), GainAdapter::new(cfg))
-            }
+            OutputSpec::AdaptiveAgc(mode, cfg) => Self::AdaptiveAgc(
+                GainCompensator::new(drive, mode),
+                Box::new(GainAdapter::new(cfg)),
+            ),
             OutputSpec::Directional { kf_pos, kf_neg } => Self::Directional { kf_pos, kf_neg },
         }
     }
@@ -76,7 +77,7 @@ impl OutputMap {
                 OutputSpec::AdaptiveAgc(mode, cfg),
             ) => {
                 c.set_mode(mode);
-                Self::AdaptiveAgc(c, GainAdapter::new(cfg))
+                Self::AdaptiveAgc(c, Box::new(GainAdapter::new(cfg)))
             }
             (_, OutputSpec::Directional { kf_pos, kf_neg }) => Self::Directional { kf_pos, kf_neg },
             // A law never changes from directional to AGC within its kind.

@@ -338,7 +338,10 @@ pub struct VerdictThresholds {
     /// … or exceed it by this much, whichever is larger, 1/s (2: the default
     /// sensor noise alone adds about 1/s on axis 2 / TC1).
     pub chatter_allowance_per_s: f64,
-    /// Largest max error as a multiple of the nominal case's (5; 0: not judged).
+    /// Largest max error as a multiple of the nominal case's (0, the
+    /// default: not judged — a relative limit would pass a poor controller
+    /// whose nominal error is already large and fail a good one; the
+    /// worst/nominal ratio is reported either way).
     pub max_error_factor: f64,
 }
 
@@ -348,7 +351,7 @@ impl Default for VerdictThresholds {
             max_saturation_share: 0.05,
             chatter_factor: 3.0,
             chatter_allowance_per_s: 2.0,
-            max_error_factor: 5.0,
+            max_error_factor: 0.0,
         }
     }
 }
@@ -773,7 +776,10 @@ mod verdict_tests {
                 case("combined: fast and soft", ok(18.6e-3, 5.9, 0.13)),
             ],
             vec![case("monte carlo #0", ok(2.1e-3, 0.3, 0.0))],
-            &VerdictThresholds::default(),
+            &VerdictThresholds {
+                max_error_factor: 5.0,
+                ..Default::default()
+            },
         );
         assert!(r.unstable_cases.is_empty(), "it does not diverge");
         assert_eq!(
@@ -791,6 +797,17 @@ mod verdict_tests {
             "noise alone is within the allowance"
         );
         assert_eq!(r.monte_carlo_acceptable_share, Some(1.0));
+        // The defaults do not judge the error, but saturation alone rejects it.
+        let nominal = ok(0.59e-3, 0.21, 0.0);
+        let only_saturated = ok(1.0e-3, 0.3, 0.13);
+        let v = VerdictThresholds::default().judge(&only_saturated, nominal.metrics());
+        assert!(!v.acceptable && v.reasons.len() == 1, "{:?}", v.reasons);
+        let fine = ok(1.0e-3, 0.3, 0.01);
+        assert!(
+            VerdictThresholds::default()
+                .judge(&fine, nominal.metrics())
+                .acceptable
+        );
     }
 
     #[test]

@@ -94,7 +94,29 @@ fn robustness_rows(r: &mut Rows, rob: &super::Robustness) {
             &c.unstable_cases.join("; "),
             "",
         );
+        r.text(
+            &format!("{p}.not_acceptable"),
+            &c.not_acceptable.join("; "),
+            "",
+        );
     }
+    let t = &rob.thresholds;
+    r.num(
+        "robustness.thresholds.max_saturation_share",
+        t.max_saturation_share,
+        "",
+    );
+    r.num("robustness.thresholds.chatter_factor", t.chatter_factor, "");
+    r.num(
+        "robustness.thresholds.chatter_allowance_per_s",
+        t.chatter_allowance_per_s,
+        "1/s",
+    );
+    r.num(
+        "robustness.thresholds.max_error_factor",
+        t.max_error_factor,
+        "",
+    );
 }
 
 fn header_rows(r: &mut Rows, s: &Sheet) {

@@ -9,6 +9,7 @@
 use serde::{Deserialize, Serialize};
 use sim_core::tuning::{
     ControllerRobustness, PerturbationRanges, Recommendation, RobustnessReport, Step,
+    VerdictThresholds,
 };
 
 /// How one tuning step's exported value relates to the sweep's recommendation.
@@ -54,6 +55,9 @@ pub struct Robustness {
     pub samples: usize,
     /// Seed of the draws and the sensor noise (the check is reproducible).
     pub seed: u64,
+    /// When a completed case is not acceptable (issue #15).
+    #[serde(default)]
+    pub thresholds: VerdictThresholds,
     /// One summary per controller: the exported M-STA first.
     pub controllers: Vec<ControllerSummary>,
 }
@@ -84,6 +88,12 @@ pub struct ControllerSummary {
     pub monte_carlo_rms_error_p90_m: Option<f64>,
     /// Cases that diverged or showed a limit cycle at a dwell.
     pub unstable_cases: Vec<String>,
+    /// Cases beyond a threshold of `thresholds` (unstable ones included).
+    #[serde(default)]
+    pub not_acceptable: Vec<String>,
+    /// Share of the Monte Carlo cases that are acceptable.
+    #[serde(default)]
+    pub monte_carlo_acceptable_share: Option<f64>,
 }
 
 impl Robustness {
@@ -94,6 +104,7 @@ impl Robustness {
             ranges: r.options.ranges,
             samples: r.options.samples,
             seed: r.options.seed,
+            thresholds: r.options.thresholds,
             controllers: r.controllers.iter().map(ControllerSummary::of).collect(),
         }
     }
@@ -131,6 +142,8 @@ impl ControllerSummary {
             monte_carlo_rms_error_p50_m: c.rms_error_m.map(|d| d.p50),
             monte_carlo_rms_error_p90_m: c.rms_error_m.map(|d| d.p90),
             unstable_cases: c.unstable_cases.clone(),
+            not_acceptable: c.not_acceptable.clone(),
+            monte_carlo_acceptable_share: c.monte_carlo_acceptable_share,
         }
     }
 
@@ -154,13 +167,20 @@ impl ControllerSummary {
                 mm(p90)
             ));
         }
-        if self.unstable_cases.is_empty() {
-            s.push_str("; no instability or limit cycle");
-        } else {
+        if !self.unstable_cases.is_empty() {
             s.push_str(&format!(
                 "; unstable or limit-cycling in {}: {}",
                 self.unstable_cases.len(),
                 self.unstable_cases.join(", ")
+            ));
+        }
+        if self.not_acceptable.is_empty() {
+            s.push_str("; every case acceptable (no divergence, limit cycle, or saturation, chattering or error beyond the thresholds)");
+        } else {
+            s.push_str(&format!(
+                "; NOT ACCEPTABLE in {} (saturation, chattering, error or stability beyond the thresholds): {}",
+                self.not_acceptable.len(),
+                self.not_acceptable.join(", ")
             ));
         }
         s

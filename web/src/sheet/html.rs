@@ -259,6 +259,13 @@ fn robustness_rows(r: &Robustness) -> Vec<ComparisonRow> {
                 c.unstable_cases.join(", ")
             }
         }),
+        line("Not acceptable (thresholds below)", "", &|c| {
+            if c.not_acceptable.is_empty() {
+                "none".into()
+            } else {
+                c.not_acceptable.join(", ")
+            }
+        }),
     ]
 }
 
@@ -267,7 +274,9 @@ fn robustness_note(r: &Robustness) -> String {
     format!(
         "Corners and {} seeded Monte Carlo draws (seed {}): supply pressure ±{} %, mass ±{} %, \
          bulk modulus ±{} %, air content ×/÷{}, friction ±{} %, true K_vA vs. data sheet ±{} %, \
-         sensor noise {} µm / {} bar RMS.",
+         sensor noise {} µm / {} bar RMS. A case is not acceptable when it fails, limit-cycles, \
+         saturates more than {} % of the time, chatters beyond {}× (or +{}/s over) the nominal \
+         plant's index, or its max error exceeds {}× the nominal plant's.",
         r.samples,
         r.seed,
         sig(g.supply_pressure * 100.0),
@@ -278,6 +287,10 @@ fn robustness_note(r: &Robustness) -> String {
         sig(g.valve_gain * 100.0),
         sig(g.position_noise_m * 1e6),
         sig(g.pressure_noise_pa / 1e5),
+        sig(r.thresholds.max_saturation_share * 100.0),
+        sig(r.thresholds.chatter_factor),
+        sig(r.thresholds.chatter_allowance_per_s),
+        sig(r.thresholds.max_error_factor),
     )
 }
 

@@ -169,12 +169,62 @@ fn robustness_is_summarised_per_controller() {
     assert_eq!(m.worst_max_case.as_deref(), Some("fast and soft"));
     assert_eq!(m.monte_carlo_max_error_p50_m, Some(9e-4));
     assert!(m.unstable_cases.is_empty());
+    assert!(m.not_acceptable.is_empty(), "{:?}", m.not_acceptable);
     let p = r.controller("pi_benchmark").unwrap();
     assert_eq!(p.unstable_cases, ["fast and soft", "mc-1"]);
+    assert_eq!(p.not_acceptable, ["fast and soft", "mc-1"]);
     assert_eq!(
         p.monte_carlo_max_error_p90_m, None,
         "no Monte Carlo run completed"
     );
+}
+
+/// Issue #15: a case that completes without divergence or limit cycle but
+/// saturates 13 % of the time must not read as fine anywhere on the sheet.
+#[test]
+fn a_saturating_case_is_flagged_on_the_sheet() {
+    use sim_core::tuning::*;
+    let m = |max: f64, sat: f64| {
+        Outcome::Ok(PointMetrics {
+            rms_error_m: max / 2.0,
+            max_error_m: max,
+            steady_state_error_m: 1e-5,
+            chattering_index_per_s: 0.2,
+            limit_cycle_detected: false,
+            saturation_share: sat,
+        })
+    };
+    let case = |name: &str, outcome| CaseResult {
+        case: PlantCase {
+            name: name.into(),
+            ..PlantCase::nominal()
+        },
+        outcome,
+        verdict: CaseVerdict::default(),
+    };
+    let msta: sim_core::control::ControllerConfig = serde_json::from_value(serde_json::json!(
+        {"kind": "msta", "gamma_bar": 6.35, "delta": 4.6}
+    ))
+    .unwrap();
+    let c = ControllerRobustness::from_cases(
+        "msta",
+        &msta,
+        vec![
+            case("nominal", m(0.6e-3, 0.0)),
+            case("combined: fast and soft", m(1.0e-3, 0.13)),
+        ],
+        vec![],
+        &VerdictThresholds::default(),
+    );
+    assert!(c.unstable_cases.is_empty());
+    let r = Robustness::from_report(&RobustnessReport {
+        options: RobustnessOptions::default(),
+        controllers: vec![c],
+    });
+    let line = r.controllers[0].line();
+    assert!(line.contains("NOT ACCEPTABLE in 1"), "{line}");
+    assert!(line.contains("combined: fast and soft"), "{line}");
+    assert!(!line.contains("every case acceptable"), "{line}");
 }
 
 #[test]
@@ -192,6 +242,8 @@ fn tuning_evidence_appears_in_every_format() {
         "{csv}"
     );
     assert!(csv.contains("robustness.pi_benchmark.unstable_cases,fast and soft; mc-1,"));
+    assert!(csv.contains("robustness.pi_benchmark.not_acceptable,fast and soft; mc-1,"));
+    assert!(csv.contains("robustness.thresholds.max_saturation_share,0.05,"));
     let html = s.render(Format::Html);
     assert!(html.contains("Robustness on perturbed plants"));
     assert!(
