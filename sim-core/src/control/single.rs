@@ -34,6 +34,8 @@ pub fn build(
             integral_window_m,
             error_unit_m,
             compensator: super::Compensator::Agc,
+            // The exported block has no gain adaptation (issue #15).
+            adaptation: None,
         } => Some(Box::new(MstaF32::new(
             MstaConstants {
                 gamma_bar,
