@@ -298,6 +298,9 @@ fn build_cylinder(c: &RawCylinder) -> Result<CylinderParams, ScenarioError> {
             ));
         }
     };
+    if let Some(r) = c.rated_pressure_pa {
+        in_range(&format!("{p}.rated_pressure_pa"), r, 1e5, 1e8)?;
+    }
     Ok(CylinderParams {
         area_a_m2: area_a,
         area_b_m2: area_b,
@@ -481,10 +484,11 @@ fn build_reference(r: &RawReference) -> Result<ReferenceProgram, ScenarioError> 
             let raw = r.segments.as_ref().ok_or_else(|| {
                 ScenarioError::new(format!("{p}.segments"), "required for kind \"segments\"")
             })?;
+            let mut at = start;
             let segs = raw
                 .iter()
                 .enumerate()
-                .map(|(i, s)| build_segment(i, s))
+                .map(|(i, s)| build_segment(i, s, &mut at))
                 .collect::<Result<Vec<_>, _>>()?;
             ReferenceProgram::new(start, segs, r.repeat.unwrap_or(1), p)
         }
@@ -492,20 +496,56 @@ fn build_reference(r: &RawReference) -> Result<ReferenceProgram, ScenarioError> 
     }
 }
 
-fn build_segment(i: usize, s: &RawSegment) -> Result<Segment, ScenarioError> {
+/// One segment; `at` is the position the segment starts from (a move at a
+/// velocity limit needs its distance).
+fn build_segment(i: usize, s: &RawSegment, at: &mut f64) -> Result<Segment, ScenarioError> {
     let p = format!("reference.segments[{i}]");
     match s.kind.as_str() {
-        "quintic" => Ok(Segment::Quintic {
-            to_m: require(&format!("{p}.to_m"), s.to_m, "for a quintic segment")?,
-            duration_s: s.duration_s,
-        }),
+        "quintic" => {
+            let to_m = require(&format!("{p}.to_m"), s.to_m, "for a quintic segment")?;
+            let duration_s = quintic_duration(&p, s, to_m - *at)?;
+            *at = to_m;
+            Ok(Segment::Quintic { to_m, duration_s })
+        }
         "dwell" => {
             forbid(&format!("{p}.to_m"), s.to_m.is_some(), "for a dwell")?;
+            forbid(
+                &format!("{p}.max_velocity_m_s"),
+                s.max_velocity_m_s.is_some(),
+                "for a dwell",
+            )?;
             Ok(Segment::Dwell {
-                duration_s: s.duration_s,
+                duration_s: require(&format!("{p}.duration_s"), s.duration_s, "for a dwell")?,
             })
         }
         k => Err(kind_error(&format!("{p}.type"), k, &["quintic", "dwell"])),
+    }
+}
+
+/// A quintic's peak speed is 1.875·|Δx|/T (the maximum of 30s²−60s³+30s⁴
+/// at s = ½), so a velocity limit v gives T = 1.875·|Δx|/v.
+fn quintic_duration(p: &str, s: &RawSegment, distance_m: f64) -> Result<f64, ScenarioError> {
+    match (s.duration_s, s.max_velocity_m_s) {
+        (Some(d), None) => Ok(d),
+        (None, Some(v)) => {
+            let field = format!("{p}.max_velocity_m_s");
+            in_left_open(&field, v, 0.0, 10.0)?;
+            if distance_m.abs() < 1e-9 {
+                return Err(ScenarioError::new(
+                    field,
+                    "a move at a velocity limit needs a distance (use a dwell to hold)",
+                ));
+            }
+            Ok(1.875 * distance_m.abs() / v)
+        }
+        (Some(_), Some(_)) => Err(ScenarioError::new(
+            format!("{p}.max_velocity_m_s"),
+            "give either duration_s or max_velocity_m_s, not both",
+        )),
+        (None, None) => Err(ScenarioError::new(
+            format!("{p}.duration_s"),
+            "required for a quintic segment (or give max_velocity_m_s)",
+        )),
     }
 }
 

@@ -373,3 +373,42 @@ proptest! {
         }
     }
 }
+
+/// Issue #11: a program move can be given at a velocity limit; its duration
+/// is then 1.875·|Δx|/v and its peak speed the limit.
+#[test]
+fn a_move_at_a_velocity_limit_peaks_at_that_speed() {
+    let mut d = base();
+    d["reference"] = json!({"kind": "segments", "start_m": 0.05, "segments": [
+        {"type": "dwell", "duration_s": 1.0},
+        {"type": "quintic", "to_m": 0.35, "max_velocity_m_s": 0.1},
+        {"type": "dwell", "duration_s": 1.0}]});
+    d["sim"] = json!({});
+    let sc = Scenario::from_value(d, &NoCatalog).expect("valid");
+    let move_s = sc.reference.segments[1].duration_s();
+    assert!((move_s - 1.875 * 0.3 / 0.1).abs() < 1e-12, "{move_s}");
+    let peak = (0..=10_000)
+        .map(|i| {
+            sc.reference
+                .sample(1.0 + move_s * i as f64 / 10_000.0)
+                .v_m_s
+        })
+        .fold(0.0f64, f64::max);
+    assert!((peak - 0.1).abs() < 1e-6, "peak {peak} m/s");
+    assert!((sc.sim.duration_s - (2.0 + move_s)).abs() < 1e-12);
+    let e = edited(|d| {
+        d["reference"] = json!({"kind": "segments", "start_m": 0.1, "segments": [
+        {"type": "quintic", "to_m": 0.1, "max_velocity_m_s": 0.1}]})
+    });
+    assert_eq!(e.field, "reference.segments[0].max_velocity_m_s");
+    let e = edited(|d| {
+        d["reference"] = json!({"kind": "segments", "start_m": 0.1, "segments": [
+        {"type": "quintic", "to_m": 0.2, "max_velocity_m_s": 0.1, "duration_s": 2.0}]})
+    });
+    assert_eq!(e.field, "reference.segments[0].max_velocity_m_s");
+    let e = edited(|d| {
+        d["reference"] = json!({"kind": "segments", "start_m": 0.1, "segments": [
+        {"type": "quintic", "to_m": 0.2}]})
+    });
+    assert_eq!(e.field, "reference.segments[0].duration_s");
+}

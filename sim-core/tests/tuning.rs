@@ -554,3 +554,31 @@ fn corner_plants_are_the_nominal_and_the_two_combined_corners() {
         "slow and stiff"
     );
 }
+
+/// Issue #11: with an undersized valve the γ̄ assist recommended a point at
+/// 36 % saturation as acceptable; a saturated recommendation is now marked
+/// unusable and says the valve or the program must change.
+#[test]
+fn a_saturated_program_gets_no_usable_recommendation() {
+    let saturated = |c: &ControllerConfig| -> Result<PointMetrics, Infallible> {
+        let mut m = constructed(c)?;
+        m.saturation_share = 0.36;
+        Ok(m)
+    };
+    let grid = gamma_bar_grid(&GridSpec::GAMMA_BAR).unwrap();
+    let s = sweep(
+        Step::GammaBar,
+        &start(),
+        &grid,
+        &saturated,
+        &Progress::new(),
+    )
+    .unwrap();
+    let r = recommend(&s, &Targets::default(), &Criteria::default());
+    assert!(!r.usable, "{r:?}");
+    assert!(
+        r.reason.contains("36 %") && r.reason.contains("bigger valve or a slower program"),
+        "{}",
+        r.reason
+    );
+}

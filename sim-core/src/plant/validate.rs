@@ -12,7 +12,7 @@ pub fn in_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), Scenari
     } else {
         Err(ScenarioError::new(
             field,
-            format!("must be a number in [{lo:e}, {hi:e}], got {value}"),
+            range_message(field, value, "[", lo, hi),
         ))
     }
 }
@@ -24,9 +24,110 @@ pub fn in_left_open(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), Sce
     } else {
         Err(ScenarioError::new(
             field,
-            format!("must be a number in ({lo:e}, {hi:e}], got {value}"),
+            range_message(field, value, "(", lo, hi),
         ))
     }
+}
+
+/// "must be in [0, 0.4] m, got 0.9 m (form: 0 … 400 mm, got 900 mm)": the
+/// SI range of the JSON field and, when the field's unit suffix has one, the
+/// same in the unit the wizard's form shows (issue #11), without float noise.
+fn range_message(field: &str, value: f64, open: &str, lo: f64, hi: f64) -> String {
+    let name = field.rsplit('.').next().unwrap_or(field);
+    let got = if value.is_finite() {
+        number(value)
+    } else {
+        value.to_string()
+    };
+    let Some(u) = display_unit(name) else {
+        return format!(
+            "must be a number in {open}{}, {}], got {got}",
+            number(lo),
+            number(hi)
+        );
+    };
+    let mut m = format!(
+        "must be a number in {open}{}, {}] {si}, got {got} {si}",
+        number(lo),
+        number(hi),
+        si = u.si
+    );
+    if u.factor != 1.0 {
+        let shown = |v: f64| number(v * u.factor);
+        let got_shown = if value.is_finite() {
+            shown(value)
+        } else {
+            got.clone()
+        };
+        m.push_str(&format!(
+            " (in the form: {} … {} {}, got {got_shown} {})",
+            shown(lo),
+            shown(hi),
+            u.shown,
+            u.shown
+        ));
+    }
+    m
+}
+
+/// SI unit of a field (from its name's suffix) and the unit the form shows.
+struct DisplayUnit {
+    si: &'static str,
+    shown: &'static str,
+    factor: f64,
+}
+
+fn display_unit(name: &str) -> Option<DisplayUnit> {
+    let u = |si, shown, factor| Some(DisplayUnit { si, shown, factor });
+    // Longest suffixes first: "_m3_s_pa" before "_pa", "_m_s" before "_s".
+    const TABLE: [(&str, &str, &str, f64); 14] = [
+        ("_m3_s_pa", "m³/(s·Pa)", "m³/(s·Pa)", 1.0),
+        ("_m3_s", "m³/s", "l/min", 60_000.0),
+        ("_m3_rad", "m³/rad", "cm³/rad", 1e6),
+        ("_m_s", "m/s", "mm/s", 1e3),
+        ("_m2", "m²", "cm²", 1e4),
+        ("_m3", "m³", "l", 1e3),
+        ("_pa", "Pa", "bar", 1e-5),
+        ("_rad_s", "rad/s", "rad/s", 1.0),
+        ("_kg_m2", "kg·m²", "kg·m²", 1.0),
+        ("_rad", "rad", "°", 180.0 / std::f64::consts::PI),
+        ("_deg", "°", "°", 1.0),
+        ("_kg", "kg", "kg", 1.0),
+        ("_n", "N", "N", 1.0),
+        ("_m", "m", "mm", 1e3),
+    ];
+    if name.ends_with("_s")
+        && !name.ends_with("_m_s")
+        && !name.ends_with("_m3_s")
+        && !name.ends_with("_rad_s")
+    {
+        return u("s", "s", 1.0);
+    }
+    TABLE
+        .iter()
+        .find(|(suffix, ..)| name.ends_with(suffix))
+        .and_then(|(_, si, shown, f)| u(si, shown, *f))
+}
+
+/// A number with at most 6 significant digits and no exponent noise
+/// (0.4, 1e-05 → 0.00001, 100000000 → 1e8 only beyond 1e7).
+pub fn number(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-6..1e8).contains(&a) {
+        let s = format!("{v:e}");
+        return s;
+    }
+    let digits = (6 - 1 - a.log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.digits$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    if s == "-0" { "0".into() } else { s }
 }
 
 fn join(prefix: &str, name: &str) -> String {
@@ -238,5 +339,31 @@ impl PlantParams {
                 )
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod message_tests {
+    use super::*;
+
+    /// Issue #11: the stroke message read "must be a number in [0e0, 4e-1], got 0.9".
+    #[test]
+    fn range_messages_use_plain_numbers_and_the_form_units() {
+        let e = in_range("reference.segments[1].to_m", 0.9, 0.0, 0.4).unwrap_err();
+        assert_eq!(
+            e.message,
+            "must be a number in [0, 0.4] m, got 0.9 m (in the form: 0 … 400 mm, got 900 mm)"
+        );
+        let e = in_range("axis.supply.pressure_pa", 5e8, 1e5, 1e8).unwrap_err();
+        assert!(
+            e.message
+                .contains("(in the form: 1 … 1000 bar, got 5000 bar)"),
+            "{}",
+            e.message
+        );
+        let e = in_left_open("sim.control_period_s", 0.0, 0.0, 0.1).unwrap_err();
+        assert_eq!(e.message, "must be a number in (0, 0.1] s, got 0 s");
+        assert_eq!(number(0.1 + 0.2), "0.3");
+        assert_eq!(number(1e-5), "0.00001");
     }
 }

@@ -71,6 +71,9 @@ pub struct RawCylinder {
     pub stroke_m: f64,
     pub dead_volume_a_m3: f64,
     pub dead_volume_b_m3: f64,
+    /// Nominal pressure rating (data sheet), Pa: not simulated, the supply
+    /// is checked against it (issue #11).
+    pub rated_pressure_pa: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -157,7 +160,10 @@ pub struct RawSegment {
     #[serde(rename = "type")]
     pub kind: String,
     pub to_m: Option<f64>,
-    pub duration_s: f64,
+    /// Required for a dwell; for a quintic move give it or `max_velocity_m_s`.
+    pub duration_s: Option<f64>,
+    /// A quintic move at this peak speed: duration = 1.875·|Δx| / v (issue #11).
+    pub max_velocity_m_s: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -225,7 +225,29 @@ pub fn recommend(s: &SweepResult, targets: &Targets, c: &Criteria) -> Recommenda
     };
     r.meets_targets =
         has_targets(targets).then(|| metrics_at(s, r.index).is_some_and(|m| meets(m, targets)));
+    refuse_if_saturated(s, &mut r);
     r
+}
+
+/// Above this share of time in saturation at the recommended point the
+/// program is beyond the valve: no tuning can follow it (issue #11: a γ̄
+/// was once recommended as "acceptable" at 36 % saturation).
+pub const SATURATED_PROGRAM_SHARE: f64 = 0.1;
+
+fn refuse_if_saturated(s: &SweepResult, r: &mut Recommendation) {
+    let Some(sat) = metrics_at(s, r.index).map(|m| m.saturation_share) else {
+        return;
+    };
+    if sat > SATURATED_PROGRAM_SHARE {
+        r.usable = false;
+        r.reason = format!(
+            "not a usable setting: the valve is saturated {:.0} % of the time even here, so the \
+             program is faster than this valve can follow; no {} fixes that — use a bigger valve \
+             or a slower program (the axis setup's program check says by how much)",
+            sat * 100.0,
+            s.parameter
+        );
+    }
 }
 
 fn unusable(s: &SweepResult, verdicts: Vec<PointVerdict>, what: &str) -> Recommendation {
