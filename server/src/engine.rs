@@ -189,7 +189,7 @@ pub fn verify(sc: &Scenario) -> Result<Value, String> {
 const VERIFY_TRACE_EVERY: usize = 10;
 
 /// Peak reference speeds of one pass (extending ≥ 0, retracting ≤ 0), m/s.
-fn peak_speeds(program: &ReferenceProgram, dt: f64) -> (f64, f64) {
+pub(crate) fn peak_speeds(program: &ReferenceProgram, dt: f64) -> (f64, f64) {
     let n = (program.pass_s() / dt).ceil() as usize;
     (0..=n)
         .map(|i| program.sample(i as f64 * dt).v_m_s)
@@ -241,7 +241,10 @@ pub fn derived(doc: &Value, resolver: &dyn ValveResolver) -> Value {
         .map(|o| o.p_l0_pa);
     let (g_ext, g_ret) = gain_at_rest(&sc, p_l0.unwrap_or(0.0));
     let (v_ext, v_ret) = peak_speeds(&sc.reference, sc.sim.control_period_s);
-    let (sizing, mut warnings) = sizing(&sc, v_ext, -v_ret);
+    let (sizing, _) = sizing(&sc, v_ext, -v_ret);
+    // Sizing, pressure-rating and stale-setting warnings (issue #11).
+    let limits = crate::axis_check::check(doc, &sc);
+    let mut warnings = limits.warnings.clone();
     let (linear, pi) = match &report {
         Ok(r) => (to_json(r), to_json(&r.benchmark_pi)),
         Err(e) => {
@@ -262,6 +265,8 @@ pub fn derived(doc: &Value, resolver: &dyn ValveResolver) -> Value {
         "linear": linear,
         "pi_benchmark": pi,
         "sizing": sizing,
+        "limits": to_json(&limits),
+        "switching_chatter": to_json(&crate::axis_check::switching_chatter(&sc, g_ext.max(g_ret))),
         "warnings": warnings,
     })
 }
@@ -290,7 +295,7 @@ fn program_loads(sc: &Scenario) -> (f64, f64, f64) {
 
 /// The catalogue's sizing check (capacity per direction at full opening,
 /// SPEC §5 margin) at each direction's worst load over the program.
-fn sizing(sc: &Scenario, peak_ext: f64, peak_ret: f64) -> (Value, Vec<Value>) {
+pub(crate) fn sizing(sc: &Scenario, peak_ext: f64, peak_ret: f64) -> (Value, Vec<Value>) {
     use sim_core::params::SupplyParams;
     let p = &sc.plant;
     let (load_min, load_max, friction) = program_loads(sc);

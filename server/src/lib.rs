@@ -1,6 +1,7 @@
 //! hydrotune server: HTTP API, sessions, persistence, background simulation
 //! tasks (issue #5), and the CLI commands.
 
+pub mod axis_check;
 pub mod cancel;
 pub mod cli;
 pub mod config;

@@ -263,13 +263,22 @@ fn facts_counts(tx: &Transaction<'_>, rec: &SessionRecord) -> Result<(i64, i64),
 }
 
 /// What the current step still needs (for GET …/step).
-pub fn needs(tx: &Transaction<'_>, rec: &SessionRecord) -> Result<Vec<Need>, ApiError> {
+pub fn needs(
+    tx: &Transaction<'_>,
+    rec: &SessionRecord,
+    resolver: &dyn sim_core::ValveResolver,
+) -> Result<Vec<Need>, ApiError> {
     let (runs, verifies) = facts_counts(tx, rec)?;
     let controller = engine::controller_of(&rec.scenario);
+    let program_blocker = match rec.wizard_step.as_str() {
+        "step1" => crate::axis_check::blocker_of(&rec.scenario, resolver),
+        _ => None,
+    };
     let facts = Facts {
         controller: &controller,
         runs_with_current_params: runs,
         verifies_with_current_params: verifies,
+        program_blocker,
     };
     Ok(wizard::needs_to_leave(&rec.wizard_step, &facts))
 }
@@ -305,7 +314,10 @@ fn move_wizard(
         if from == 0 {
             validate(state, &rec.scenario, "scenario")?;
         }
-        if let Some(n) = needs(tx, rec)?.into_iter().find(|n| !n.ok) {
+        if let Some(n) = needs(tx, rec, state.resolver.as_ref())?
+            .into_iter()
+            .find(|n| !n.ok)
+        {
             return Err(ApiError::conflict(
                 "step_incomplete",
                 format!("{} needs: {}", rec.wizard_step, n.what),
@@ -318,8 +330,8 @@ fn move_wizard(
         json!({ "from": rec.wizard_step, "to": target }),
     ));
     rec.wizard_step = target.to_string();
-    if target == "step2" && from == 1 {
-        let c = wizard::step2_controller(&engine::controller_of(&rec.scenario));
+    let current = engine::controller_of(&rec.scenario);
+    if let Some(c) = wizard::arrival_controller(target, from, &current).filter(|c| *c != current) {
         return change_controller(state, rec, &c, Source::Wizard, log).map(Some);
     }
     Ok(None)

@@ -32,6 +32,8 @@ pub struct Facts<'a> {
     pub runs_with_current_params: i64,
     /// Verification results recorded under the current parameter set.
     pub verifies_with_current_params: i64,
+    /// Set when the valve cannot follow the program (issue #11).
+    pub program_blocker: Option<crate::axis_check::Blocker>,
 }
 
 fn need(what: &str, field: &str, ok: bool) -> Need {
@@ -58,7 +60,19 @@ pub fn needs_to_leave(step: &str, f: &Facts<'_>) -> Vec<Need> {
         "controller",
         f.runs_with_current_params > 0,
     );
+    let followable = need(
+        &match &f.program_blocker {
+            Some(b) => format!(
+                "a program the valve can follow. {} {}",
+                b.message, b.way_out
+            ),
+            None => "a program the valve can follow".into(),
+        },
+        "reference",
+        f.program_blocker.is_none(),
+    );
     match step {
+        "step1" => vec![followable],
         "step2" => vec![
             need("controller is M-STA", "controller.kind", is_msta(c)),
             tried,
@@ -105,6 +119,22 @@ pub fn step2_controller(current: &Value) -> Value {
         }
     }
     c
+}
+
+/// The controller a step's rule installs on arriving there, whichever way
+/// (Next, Back, a tab, the API; issue #11): step 2 runs δ = 100 and
+/// δ_isw = 0 (SPEC §1 step 2); step 3, reached back from step 4, runs
+/// δ = 100 again with γ̄ and δ_isw kept. `None`: the step changes nothing.
+pub fn arrival_controller(target: &str, from: usize, current: &Value) -> Option<Value> {
+    match target {
+        "step2" => Some(step2_controller(current)),
+        "step3" if from > 3 && is_msta(current) => {
+            let mut c = current.clone();
+            c["delta"] = json!(100.0);
+            Some(c)
+        }
+        _ => None,
+    }
 }
 
 /// Guidance text of each step (SPEC §1, §8).
@@ -156,6 +186,7 @@ mod tests {
             controller: &c,
             runs_with_current_params: 1,
             verifies_with_current_params: 0,
+            program_blocker: None,
         };
         let needs = needs_to_leave("step3", &f);
         assert_eq!(needs.iter().filter(|n| !n.ok).count(), 1);
@@ -177,5 +208,46 @@ mod tests {
         let pi = json!({"kind": "pi", "kp": 4});
         assert_eq!(step2_controller(&pi)["gamma_bar"].as_f64(), Some(1.0));
         assert_eq!(index("verify"), Some(5));
+    }
+
+    /// Issue #11: revisiting step 2 from step 4 said "δ = 100 fixed" while
+    /// δ 4.6 ran; arriving at step 2 from anywhere installs its rule.
+    #[test]
+    fn arriving_back_at_steps_2_and_3_restores_their_rules() {
+        let c =
+            json!({"kind": "msta", "gamma_bar": 6.0, "delta": 4.6, "integral_window_m": 0.0002});
+        let s2 = arrival_controller("step2", 4, &c).expect("rule");
+        assert_eq!(
+            (
+                s2["delta"].as_f64(),
+                s2["integral_window_m"].as_f64(),
+                s2["gamma_bar"].as_f64()
+            ),
+            (Some(100.0), Some(0.0), Some(6.0))
+        );
+        let s3 = arrival_controller("step3", 4, &c).expect("rule");
+        assert_eq!(
+            (s3["delta"].as_f64(), s3["integral_window_m"].as_f64()),
+            (Some(100.0), Some(0.0002))
+        );
+        assert!(arrival_controller("step3", 2, &c).is_none());
+        assert!(arrival_controller("step4", 3, &c).is_none());
+    }
+
+    #[test]
+    fn step1_is_blocked_by_a_program_the_valve_cannot_follow() {
+        let c = json!({"kind": "pi"});
+        let f = Facts {
+            controller: &c,
+            runs_with_current_params: 0,
+            verifies_with_current_params: 0,
+            program_blocker: Some(crate::axis_check::Blocker {
+                message: "too fast".into(),
+                way_out: "bigger valve".into(),
+            }),
+        };
+        let n = needs_to_leave("step1", &f);
+        assert!(!n[0].ok && n[0].what.contains("too fast") && n[0].what.contains("bigger valve"));
+        assert_eq!(n[0].field, "reference");
     }
 }

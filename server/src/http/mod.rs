@@ -3,6 +3,7 @@
 //! `/assets/*`) with the versioned REST API under `/api/v1` and its OpenAPI
 //! document (generated from the handlers by utoipa) and offline docs page.
 
+mod axis;
 mod bode;
 mod catalog;
 pub mod error;
@@ -103,6 +104,9 @@ fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(catalog::cylinders))
         .routes(routes!(stream::stream))
         .routes(routes!(simulate::simulate))
+        .routes(routes!(axis::check))
+        .routes(routes!(axis::programs))
+        .routes(routes!(axis::program))
         .routes(routes!(sheet::sheet))
         .routes(routes!(bode::bode))
         .routes(routes!(tuning::create))

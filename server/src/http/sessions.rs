@@ -232,6 +232,7 @@ pub async fn step(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<StepView>, ApiError> {
+    let resolver = state.resolver.clone();
     let (rec, needs) = state
         .store
         .call(move |conn| {
@@ -239,7 +240,10 @@ pub async fn step(
             let Some(rec) = crate::store::sessions::load(&tx, &id)? else {
                 return Ok(None);
             };
-            Ok(Some((rec.clone(), sessions::needs(&tx, &rec))))
+            Ok(Some((
+                rec.clone(),
+                sessions::needs(&tx, &rec, resolver.as_ref()),
+            )))
         })
         .await?
         .ok_or_else(|| ApiError::not_found("session"))?;

@@ -62,8 +62,45 @@ pub async fn sheet(
         .read_log(rec.id.clone(), 0, 10_000, None, LogOrder::OldestFirst)
         .await?;
     let ctx = context(&rec, &log, &scenario.controller);
+    let verified = log
+        .iter()
+        .any(|e| e.kind == "verify" && e.param_set == rec.param_set);
     let text = batch(&state, move || render(&scenario, ctx, format, options)).await?;
+    let text = if verified {
+        text
+    } else {
+        mark_unverified(format, text)
+    };
     Ok(respond(&rec.name, format, precision, text))
+}
+
+/// Why an unverified sheet is marked (issue #11: an export once delivered
+/// parameters changed after the verify step without saying so).
+const UNVERIFIED: &str = "NOT VERIFIED: these parameters (or the axis) changed after the last verification against the PI benchmark; run the verify step (POST .../verify) before using them";
+
+/// Mark every format of a sheet whose exported parameters were not verified.
+fn mark_unverified(format: Format, text: String) -> String {
+    match format {
+        Format::Json => match serde_json::from_str::<Value>(&text) {
+            Ok(mut v) => {
+                v["verification"] = serde_json::json!({ "verified": false, "message": UNVERIFIED });
+                serde_json::to_string_pretty(&v).unwrap_or(text)
+            }
+            Err(_) => text,
+        },
+        Format::Csv => {
+            let sep = if text.ends_with('\n') { "" } else { "\n" };
+            format!("{text}{sep}verification.verified,false,\n")
+        }
+        Format::Html => text.replacen(
+            "<body>",
+            &format!("<body><p style=\"border:2px solid #b3261e;color:#b3261e;padding:.6em\"><b>{UNVERIFIED}</b></p>"),
+            1,
+        ),
+        Format::St => format!("(* {UNVERIFIED} *)\n{text}"),
+        // XML comments may not contain "--"; the message has none.
+        Format::Plcopen => text.replacen("?>", &format!("?>\n<!-- {UNVERIFIED} -->"), 1),
+    }
 }
 
 fn require_msta(s: &Scenario) -> Result<(), ApiError> {

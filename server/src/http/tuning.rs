@@ -114,6 +114,14 @@ pub async fn create_for_session(
     let current = serde_json::to_value(&scenario.controller).unwrap_or(Value::Null);
     match &mut req {
         JobRequest::Sweep(SweepJob { step, base, .. }) => {
+            // A program the valve cannot follow has no good parameters (issue #11).
+            if let Some(b) = crate::axis_check::blocker_of(&rec.scenario, state.resolver.as_ref()) {
+                return Err(ApiError::conflict(
+                    "program_unfollowable",
+                    format!("{} {}", b.message, b.way_out),
+                )
+                .field("reference"));
+            }
             if base.is_some() {
                 return Err(ApiError::unprocessable(
                     "invalid_request",

@@ -74,6 +74,9 @@ pub enum ServerMsg {
     Cycle {
         cycle: u64,
         param_set: i64,
+        /// True if the parameters changed during this cycle: its metrics
+        /// describe no single set and are not logged (issue #11).
+        mixed: bool,
         metrics: Value,
     },
     /// A new controller parameter set is in force from the next control sample.

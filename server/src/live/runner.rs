@@ -47,6 +47,9 @@ struct Runner {
     frame: Columns,
     frame_seq: u64,
     cycle: u64,
+    /// Parameter set in force when the current cycle began: a cycle that
+    /// ran partly under another set belongs to neither (issue #11).
+    cycle_started_with: i64,
     decimate: u64,
     steps: u64,
     debt_s: f64,
@@ -61,6 +64,7 @@ pub fn run(cfg: RunnerConfig, plant: Box<dyn LivePlant>, out: Outputs, rx: Recei
     let dt = plant.control_period_s();
     let decimate = ((1.0 / (cfg.sample_rate_hz.max(1) as f64 * dt)).round() as u64).max(1);
     let mut r = Runner {
+        cycle_started_with: cfg.param_set,
         cfg,
         out,
         plant,
@@ -162,12 +166,18 @@ impl Runner {
     fn finish_cycle(&mut self, metrics: Value) {
         self.flush_frame();
         let (cycle, param_set) = (self.cycle, self.cfg.param_set);
+        let mixed = self.cycle_started_with != param_set;
         self.send(&ServerMsg::Cycle {
             cycle,
             param_set,
+            mixed,
             metrics: metrics.clone(),
         });
-        (self.out.on_cycle)(cycle, param_set, metrics);
+        // Only cycles run entirely with one set count for it (log, wizard).
+        if !mixed {
+            (self.out.on_cycle)(cycle, param_set, metrics);
+        }
+        self.cycle_started_with = param_set;
         self.cycle += 1;
     }
 

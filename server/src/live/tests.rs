@@ -142,8 +142,59 @@ async fn frames_are_decimated_and_tagged_and_changes_apply() {
             .iter()
             .all(|u| u.as_f64() == Some(40.0))
     );
-    next_of_type(&mut rx, "cycle").await;
+    // The cycle of the change is mixed and not logged; the next one is.
+    while next_of_type(&mut rx, "cycle").await["mixed"] == true {}
     assert!(!cycles.lock().unwrap().is_empty());
+    reg.stop_all("test over");
+}
+
+/// Issue #11: the cycle in which the parameters change ran under two sets;
+/// it is flagged `mixed` and not logged, so "tried so far" and the wizard
+/// count only cycles run entirely with one set.
+#[tokio::test]
+async fn a_cycle_with_a_parameter_change_counts_for_no_set() {
+    let reg = LiveRegistry::new(2, 4096);
+    let (h, cycles) = start(&reg, cfg(5.0, Duration::from_secs(30)));
+    let _v = h.viewer();
+    let mut rx = h.subscribe();
+    // Change early in a cycle (toy cycles are 1 s of simulated time).
+    loop {
+        let f = next_of_type(&mut rx, "frame").await;
+        let t = f["samples"]["t_s"].as_array().unwrap();
+        if t.last()
+            .and_then(Value::as_f64)
+            .is_some_and(|t| t % 1.0 < 0.5)
+        {
+            break;
+        }
+    }
+    let new = ControllerConfig::PiAgc {
+        kp: 40.0,
+        ki: 0.0,
+        integral_window_m: 0.0,
+        compensator: Default::default(),
+    };
+    h.send(Command::SetController {
+        param_set: 7,
+        config: new,
+        json: json!({"kp": 40}),
+    });
+    next_of_type(&mut rx, "controller").await;
+    let first = next_of_type(&mut rx, "cycle").await;
+    assert_eq!(
+        (first["param_set"].as_i64(), first["mixed"].as_bool()),
+        (Some(7), Some(true)),
+        "{first}"
+    );
+    let second = next_of_type(&mut rx, "cycle").await;
+    assert_eq!(second["mixed"].as_bool(), Some(false), "{second}");
+    let logged = cycles.lock().unwrap().clone();
+    let n = |m: &Value| m["cycle"].as_u64().unwrap();
+    assert!(
+        !logged.contains(&(n(&first), 7)),
+        "mixed cycle logged: {logged:?}"
+    );
+    assert!(logged.contains(&(n(&second), 7)), "{logged:?}");
     reg.stop_all("test over");
 }
 

@@ -1,0 +1,289 @@
+//! Limits of an axis against its program (issue #11): the valve's velocity
+//! capacity per direction against the program's peak speeds, the supply
+//! pressure against the valve's and the cylinder's ratings, and stale
+//! simulation settings. A program the valve cannot follow *blocks* the
+//! wizard's step 1 and the tuning assist, with the way out in words.
+
+use serde::Serialize;
+use serde_json::{Value, json};
+use sim_core::Scenario;
+use utoipa::ToSchema;
+use valve_catalog::sizing::MARGIN_SHARE;
+
+use crate::engine;
+
+/// Why the program cannot be followed, and what to change.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct Blocker {
+    /// What is wrong, per direction, in mm/s.
+    pub message: String,
+    /// The two ways out: a bigger valve or a slower program.
+    pub way_out: String,
+}
+
+/// The limits report of one scenario.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct AxisLimits {
+    /// Program peak speed, mm/s, extending and retracting (magnitudes).
+    pub peak_mm_s: [f64; 2],
+    /// Steady speed at full opening with this load and supply, mm/s.
+    pub capacity_mm_s: [f64; 2],
+    /// Peak / capacity per direction (∞ if the load cannot be moved).
+    pub utilisation: [f64; 2],
+    /// Set when the program cannot be followed (utilisation > 1).
+    pub blocker: Option<Blocker>,
+    /// Warnings that do not block (pressure ratings, margins, stale values).
+    #[schema(value_type = Vec<Object>)]
+    pub warnings: Vec<Value>,
+}
+
+/// Check a validated scenario (its document gives the ratings).
+pub fn check(doc: &Value, sc: &Scenario) -> AxisLimits {
+    let (v_ext, v_ret) = engine::peak_speeds(&sc.reference, sc.sim.control_period_s);
+    let (sizing, mut warnings) = engine::sizing(sc, v_ext, -v_ret);
+    let cap = |k: &str| sizing[k]["capacity_m_s"].as_f64().unwrap_or(0.0);
+    let util = |k: &str| sizing[k]["utilisation"].as_f64().unwrap_or(f64::INFINITY);
+    let peak = [v_ext * 1e3, -v_ret * 1e3];
+    let capacity = [cap("extend") * 1e3, cap("retract") * 1e3];
+    let utilisation = [util("extend"), util("retract")];
+    warnings.extend(pressure_warnings(doc, sc));
+    warnings.extend(stale_warnings(doc, sc));
+    AxisLimits {
+        blocker: blocker(sc, peak, capacity, utilisation),
+        peak_mm_s: peak,
+        capacity_mm_s: capacity,
+        utilisation,
+        warnings,
+    }
+}
+
+/// The blocker of a document, if it validates and the program is too fast.
+pub fn blocker_of(doc: &Value, resolver: &dyn sim_core::ValveResolver) -> Option<Blocker> {
+    let sc = engine::validate(doc, resolver).ok()?;
+    check(doc, &sc).blocker
+}
+
+fn blocker(sc: &Scenario, peak: [f64; 2], cap: [f64; 2], util: [f64; 2]) -> Option<Blocker> {
+    let worst = util[0].max(util[1]);
+    if worst <= 1.0 {
+        return None;
+    }
+    let parts: Vec<String> = ["extending", "retracting"]
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| util[*i] > 1.0)
+        .map(|(i, dir)| {
+            format!(
+                "{dir} the program asks {} mm/s, the valve delivers at most {} mm/s with this load \
+                 and supply ({} % of its capacity)",
+                round(peak[i]),
+                round(cap[i]),
+                round(util[i] * 100.0)
+            )
+        })
+        .collect();
+    let factor = worst / MARGIN_SHARE;
+    let rated_5bar = sc.plant.valve.k_va * 5e5_f64.sqrt() * 60_000.0;
+    let way_out = if worst.is_finite() {
+        format!(
+            "Either a valve with {}× the flow gain (at least {} l/min at 5 bar per edge instead of {}), \
+             or a slower program: every move {}× longer (peak speeds ≤ {} % of the capacity); \
+             a higher supply pressure also helps",
+            round(factor),
+            round(rated_5bar * factor),
+            round(rated_5bar),
+            round(factor),
+            round(MARGIN_SHARE * 100.0)
+        )
+    } else {
+        "The valve and supply cannot move this load at all: raise the supply pressure or use a \
+         larger cylinder area against the load"
+            .to_string()
+    };
+    Some(Blocker {
+        message: format!(
+            "The program cannot be followed: {}. Tuning cannot fix this: the valve saturates.",
+            parts.join("; ")
+        ),
+        way_out,
+    })
+}
+
+/// Supply pressure above the valve's or the cylinder's rating.
+fn pressure_warnings(doc: &Value, sc: &Scenario) -> Vec<Value> {
+    let p_s = sc.plant.supply.nominal_pressure_pa();
+    let mut out = Vec::new();
+    let valve_rating = doc["axis"]["valve"]["catalog_id"]
+        .as_str()
+        .and_then(|id| valve_catalog::Catalog::builtin().get(id))
+        .and_then(|v| v.entry.max_pressure_bar.as_ref().map(|p| p.value * 1e5));
+    let cylinder_rating = doc["axis"]["cylinder"]["rated_pressure_pa"].as_f64();
+    for (what, rating) in [("valve", valve_rating), ("cylinder", cylinder_rating)] {
+        if let Some(r) = rating.filter(|r| p_s > *r) {
+            out.push(json!({
+                "code": format!("{what}_pressure_rating"),
+                "message": format!(
+                    "The supply pressure {} bar exceeds the {what}'s {} bar rating: lower the supply \
+                     (or its relief setting) or choose a {what} rated for it",
+                    round(p_s / 1e5),
+                    round(r / 1e5)
+                ),
+            }));
+        }
+    }
+    out
+}
+
+/// `sim.initial_position_m` / `sim.duration_s` that no longer fit the program
+/// (switching programs used to keep the old ones, issue #11).
+fn stale_warnings(doc: &Value, sc: &Scenario) -> Vec<Value> {
+    let mut out = Vec::new();
+    let off = (sc.sim.initial_position_m - sc.reference.start_m).abs();
+    if doc["sim"]["initial_position_m"].is_number() && off > 1e-3 {
+        out.push(json!({
+            "code": "initial_position_off_program",
+            "message": format!(
+                "sim.initial_position_m starts the axis {} mm away from the program's start: every \
+                 run begins with that error (remove it to start at the program's start)",
+                round(off * 1e3)
+            ),
+        }));
+    }
+    let pass = sc.reference.duration_s();
+    if doc["sim"]["duration_s"].is_number() && sc.sim.duration_s + 1e-9 < pass {
+        out.push(json!({
+            "code": "duration_shorter_than_program",
+            "message": format!(
+                "sim.duration_s = {} s ends the run before the program ({} s)",
+                round(sc.sim.duration_s),
+                round(pass)
+            ),
+        }));
+    }
+    out
+}
+
+/// The chattering a switching (relay) law u_v = ±1 would have on this valve
+/// and PLC cycle (seed section 4.4.1): the slew limit alone gives an
+/// oscillation of amplitude a_sr = ½·Ĝ/|ẋ_v|max (4.29) with Ĝ in m/s per
+/// unit command (the seed's example has g = α = 1), the delay alone
+/// a_ds = Ĝ·τ (4.30), with τ the valve delay plus one control period (a
+/// sampled relay switches at the next sample at the earliest).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SwitchingChatter {
+    /// Ĝ at full opening, the larger of the two directions, m/s.
+    pub gain_m_s: f64,
+    pub slew_per_s: f64,
+    pub delay_s: f64,
+    pub control_period_s: f64,
+    /// (4.29): ½·Ĝ/|ẋ_v|max, m.
+    pub slew_amplitude_m: f64,
+    /// (4.30): Ĝ·(τ_vd + T_s), m.
+    pub delay_amplitude_m: f64,
+}
+
+pub fn switching_chatter(sc: &Scenario, gain_m_s: f64) -> SwitchingChatter {
+    let d = &sc.plant.valve.dynamics;
+    let period = sc.sim.control_period_s;
+    SwitchingChatter {
+        gain_m_s,
+        slew_per_s: d.slew_per_s,
+        delay_s: d.delay_s,
+        control_period_s: period,
+        slew_amplitude_m: 0.5 * gain_m_s / d.slew_per_s,
+        delay_amplitude_m: gain_m_s * (d.delay_s + period),
+    }
+}
+
+/// Three significant digits, no float noise.
+fn round(v: f64) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return format!("{v}");
+    }
+    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.digits$}");
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn preset(name: &str) -> (Value, Scenario) {
+        let doc = sim_core::presets::scenario_document(name).expect("preset");
+        let sc = Scenario::from_value(doc.clone(), &sim_core::NoCatalog).expect("valid");
+        (doc, sc)
+    }
+
+    /// (4.29)/(4.30) on the seed's 4WRTE (slew 15/s, τ_vd 21 ms, (4.27)):
+    /// Ĝ = 0.3 m/s gives 10 mm from the slew limit, 6.6 mm from the delay.
+    #[test]
+    fn switching_chatter_follows_the_seeds_amplitudes() {
+        let (_, sc) = preset("axis2_tc1");
+        let c = switching_chatter(&sc, 0.3);
+        assert!(
+            (c.slew_amplitude_m - 0.5 * 0.3 / sc.plant.valve.dynamics.slew_per_s).abs() < 1e-12
+        );
+        assert!(
+            (c.delay_amplitude_m - 0.3 * (sc.plant.valve.dynamics.delay_s + 0.001)).abs() < 1e-12
+        );
+        assert!(
+            (sc.plant.valve.dynamics.slew_per_s - 15.0).abs() < 1e-9,
+            "4WRTE slew (4.27)"
+        );
+    }
+
+    #[test]
+    fn the_seed_programs_are_not_blocked() {
+        for name in ["axis2_tc1", "axis3_tc3"] {
+            let (doc, sc) = preset(name);
+            let l = check(&doc, &sc);
+            assert!(l.blocker.is_none(), "{name}: {:?}", l.blocker);
+        }
+    }
+
+    /// Issue #11: an undersized valve (here: TC1 three times as fast) blocks,
+    /// naming the direction in mm/s and the two ways out.
+    #[test]
+    fn a_program_beyond_the_valve_capacity_blocks_with_the_way_out() {
+        let (mut doc, _) = preset("axis2_tc1");
+        doc["reference"] = json!({"kind": "segments", "start_m": 0.1, "segments": [
+            {"type": "quintic", "to_m": 0.5, "duration_s": 1.3},
+            {"type": "dwell", "duration_s": 1.0},
+            {"type": "quintic", "to_m": 0.1, "duration_s": 1.3}]});
+        doc["sim"] = json!({});
+        let sc = Scenario::from_value(doc.clone(), &sim_core::NoCatalog).expect("valid");
+        let b = check(&doc, &sc).blocker.expect("blocked");
+        assert!(
+            b.message.contains("retracting the program asks 577 mm/s"),
+            "{}",
+            b.message
+        );
+        assert!(
+            b.way_out.contains("l/min at 5 bar per edge") && b.way_out.contains("longer"),
+            "{}",
+            b.way_out
+        );
+    }
+
+    #[test]
+    fn supply_above_the_cylinder_rating_and_a_stale_start_are_warned() {
+        let (mut doc, _) = preset("axis3_tc3");
+        doc["axis"]["cylinder"]["rated_pressure_pa"] = json!(100e5);
+        doc["sim"]["initial_position_m"] = json!(0.1);
+        let sc = Scenario::from_value(doc.clone(), &sim_core::NoCatalog).expect("valid");
+        let codes: Vec<String> = check(&doc, &sc)
+            .warnings
+            .iter()
+            .map(|w| w["code"].as_str().unwrap_or("").to_string())
+            .collect();
+        assert!(
+            codes.contains(&"cylinder_pressure_rating".to_string()),
+            "{codes:?}"
+        );
+        assert!(
+            codes.contains(&"initial_position_off_program".to_string()),
+            "{codes:?}"
+        );
+    }
+}

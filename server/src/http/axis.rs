@@ -1,0 +1,103 @@
+//! `POST /api/v1/scenario/check`: the axis setup's as-you-type check
+//! (issue #11). Validates a scenario document without running it and
+//! answers with the program as the simulation will run it (each move's
+//! duration, the start and the run's duration) and the axis limits
+//! (capacity per direction, pressure ratings, the blocking warning).
+
+use axum::Json;
+use axum::extract::State;
+use serde::Serialize;
+use serde_json::{Value, json};
+use utoipa::ToSchema;
+
+use super::error::ErrorBody;
+use super::extract::ApiJson;
+use crate::axis_check::{self, AxisLimits};
+use crate::engine;
+use crate::state::AppState;
+
+/// Result of a check; `error` and `limits` exclude each other.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct CheckResult {
+    pub valid: bool,
+    /// The first validation error: JSON path and message.
+    #[schema(value_type = Option<Object>)]
+    pub error: Option<Value>,
+    /// The program as simulated: start_m, duration_s, segments with durations.
+    #[schema(value_type = Option<Object>)]
+    pub program: Option<Value>,
+    pub limits: Option<AxisLimits>,
+}
+
+/// Check a scenario document (validation, program, limits) without running it.
+#[utoipa::path(post, path = "/scenario/check", tag = "simulate",
+    request_body(content = Object, description = "scenario document (docs/scenario.md)"),
+    responses((status = 200, body = CheckResult), (status = 400, body = ErrorBody)))]
+pub async fn check(
+    State(state): State<AppState>,
+    ApiJson(doc): ApiJson<Value>,
+) -> Json<CheckResult> {
+    let sc = match engine::validate(&doc, state.resolver.as_ref()) {
+        Ok(sc) => sc,
+        Err(e) => {
+            return Json(CheckResult {
+                valid: false,
+                error: Some(json!({ "field": e.field, "message": e.message })),
+                program: None,
+                limits: None,
+            });
+        }
+    };
+    let program = json!({
+        "start_m": sc.reference.start_m,
+        "repeat": sc.reference.repeat,
+        "pass_s": sc.reference.pass_s(),
+        "duration_s": sc.sim.duration_s,
+        "initial_position_m": sc.sim.initial_position_m,
+        "segments": sc.reference.segments,
+        "stroke_m": sc.plant.cylinder.stroke_m,
+    });
+    Json(CheckResult {
+        valid: true,
+        error: None,
+        program: Some(program),
+        limits: Some(axis_check::check(&doc, &sc)),
+    })
+}
+
+/// A preset program in the listing.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ProgramSummary {
+    pub name: &'static str,
+    pub href: String,
+}
+
+/// Names of the preset motion programs (starting points for an own program).
+#[utoipa::path(get, path = "/programs", tag = "presets", responses((status = 200, body = Vec<ProgramSummary>)))]
+pub async fn programs() -> Json<Vec<ProgramSummary>> {
+    Json(
+        sim_core::reference::PRESETS
+            .iter()
+            .map(|n| ProgramSummary {
+                name: n,
+                href: format!("/api/v1/programs/{n}"),
+            })
+            .collect(),
+    )
+}
+
+/// A preset program as an editable `reference` section of kind `segments`.
+#[utoipa::path(get, path = "/programs/{name}", tag = "presets",
+    responses((status = 200, body = Object), (status = 404, body = ErrorBody)))]
+pub async fn program(
+    axum::extract::Path(name): axum::extract::Path<String>,
+) -> Result<Json<Value>, super::error::ApiError> {
+    let p = sim_core::reference::ReferenceProgram::preset(&name)
+        .ok_or_else(|| super::error::ApiError::not_found("program"))?;
+    Ok(Json(json!({
+        "kind": "segments",
+        "start_m": p.start_m,
+        "segments": p.segments,
+        "repeat": p.repeat,
+    })))
+}
