@@ -235,6 +235,8 @@
         body.dataset.samples = String(plots.received);
       },
       cycle: (m) => {
+        // A cycle during which the parameters changed belongs to no set.
+        if (m.mixed) return;
         history.cycle(m.param_set, m.metrics);
         history.render();
         if (m.param_set === (session && session.param_set)) showCycle(m);
@@ -369,10 +371,24 @@
     linearModel(d.linear);
     piDesign(d.pi_benchmark);
     await loadBode();
+    showChatter(d.switching_chatter);
+    const blocker = d.limits && d.limits.blocker;
+    $("#blocker").hidden = !blocker;
+    if (blocker) $("#blocker").innerHTML = `<b>Next is blocked: ${esc(blocker.message)}</b><br>Way out: ${esc(blocker.way_out)}. Change it in <a href="/wizard/${esc(sid)}/setup">axis setup</a>.`;
     const warnings = (d.warnings || []).map((w) => (typeof w === "string" ? w : w.message || JSON.stringify(w)));
     $("#warnings").innerHTML = warnings.length
       ? warnings.map((w) => `<li class="warning">${esc(w)}</li>`).join("")
       : '<li class="ok">No sizing warnings: the valve can drive the program at the tuned supply pressure.</li>';
+  }
+
+  /** (4.29)/(4.30): the chattering a relay law would have on this valve and cycle time. */
+  function showChatter(c) {
+    const el = $("#chatter");
+    if (!el || !c) return;
+    el.textContent = `A switching law (u_v = ±100 %) on this valve would chatter with about ${HT.fmt(c.slew_amplitude_m * 1e3, 3)} mm amplitude from the slew limit alone `
+      + `(4.29: ½·Ĝ/|ẋ_v|max, Ĝ = ${HT.fmt(c.gain_m_s * 1e3, 3)} mm/s per 100 %, slew ${HT.fmt(c.slew_per_s * 100, 4)} %/s) and ${HT.fmt(c.delay_amplitude_m * 1e3, 3)} mm from the delay `
+      + `(4.30: Ĝ·τ, τ = valve delay ${HT.fmt(c.delay_s * 1e3, 3)} ms + PLC cycle ${HT.fmt(c.control_period_s * 1e3, 3)} ms). `
+      + "That is why the guide uses the continuous M-STA. If these figures look wrong for your valve, check its slew and delay entries in axis setup.";
   }
 
   /** Program speed against what the valve can deliver, per direction. */
@@ -573,6 +589,9 @@
     try {
       const sheet = await HT.api.get(`/sessions/${sid}/sheet?format=json`);
       const t = sheet.tuning || {}, m = sheet.metrics || {};
+      const unverified = sheet.verification && sheet.verification.verified === false;
+      $("#export-unverified").hidden = !unverified;
+      if (unverified) $("#export-unverified").innerHTML = `<b>${esc(sheet.verification.message)}.</b> Every download below carries this mark. <a href="/wizard/${esc(sid)}/verify">Go to verify</a>.`;
       $("#sheet-summary tbody").innerHTML = [
         ["Valve", esc(sheet.valve && sheet.valve.name)], ["Cylinder", esc(sheet.cylinder && sheet.cylinder.name)],
         ["γ̄", HT.fmt(t.gamma_bar, 4) + " 1/s²"], ["δ", HT.fmt(t.delta, 4)], ["δ_isw", HT.fmt(t.integral_window_m * 1e3, 3) + " mm"],
@@ -605,6 +624,14 @@
   let scenario = null;
   let valves = [];
 
+  /** Remove a dotted path from an object (an empty optional field). */
+  function delPath(obj, path) {
+    const keys = path.split(".");
+    const last = keys.pop();
+    const parent = keys.reduce((o, k) => (o && typeof o === "object" ? o[k] : undefined), obj);
+    if (parent && typeof parent === "object") delete parent[last];
+  }
+
   function fillForm() {
     $$("[data-path]").forEach((inp) => {
       const v = HT.getPath(scenario, inp.dataset.path);
@@ -612,19 +639,51 @@
       inp.value = v == null ? "" : Number((v / Number(inp.dataset.scale || 1)).toPrecision(6));
     });
     const load = (scenario.axis && scenario.axis.load) || {};
-    const boom = load.kind === "boom";
-    $("#load-mass").hidden = boom;
-    $("#load-boom").hidden = !boom;
-    $$("[data-load]").forEach((i) => { i.disabled = i.dataset.load !== (boom ? "boom" : "mass"); });
-    $("#load-kind-text").textContent = boom
-      ? "Rotary boom lifted through the cylinder triangle (geometry from the preset; mass and inertia below)."
-      : "Linear mass with a constant gravity force.";
+    $("#load-kind").value = load.kind === "boom" ? "boom" : "mass";
+    $("#gravity-mode").value = load.gravity_force_n != null ? "force" : "incline";
+    if (load.kind !== "boom" && load.gravity_force_n == null && load.incline_deg == null) $("#incline-deg").value = "0";
+    const supply = (scenario.axis && scenario.axis.supply) || {};
+    $("#supply-kind").value = supply.kind === "pump" ? "pump" : "constant";
+    showLoadKind();
+    showSupplyKind();
     boreFromAreas();
     // The series selection described the previous numbers, not these.
     $("#cyl-series").value = "";
     $("#cyl-series").dispatchEvent(new Event("change"));
+    forceRows = (scenario.events || []).filter((e) => e.kind === "force_step" || e.kind === "force_ramp").map((e) => Object.assign({}, e));
+    renderForces();
     const id = scenario.axis && scenario.axis.valve && scenario.axis.valve.catalog_id;
     selectValve(id, false);
+    return loadProgram(scenario.reference);
+  }
+
+  function showLoadKind() {
+    const boom = $("#load-kind").value === "boom";
+    $("#load-mass").hidden = boom;
+    $("#load-boom").hidden = !boom;
+    $$("[data-load]").forEach((i) => { i.disabled = i.dataset.load !== (boom ? "boom" : "mass"); });
+    const mode = $("#gravity-mode").value;
+    $$("[data-gravity]").forEach((l) => {
+      l.hidden = boom || l.dataset.gravity !== mode;
+      $$("input", l).forEach((i) => { i.disabled = l.hidden; });
+    });
+    $("#load-kind-text").textContent = boom
+      ? "Rotary link lifted through the triangle C–O1–D (2.9)–(2.11): the equivalent mass J/d_τ² and gravity force change with the lever arm d_τ(x_P). Empty fields take the seed's axis-2 geometry (Table A.3)."
+      : "A mass moved along the cylinder axis; gravity acts along that axis as m·g·sin(incline).";
+    gravityNote();
+  }
+
+  function gravityNote() {
+    const m = Number($('[data-path="axis.load.mass_kg"][data-load="mass"]').value), deg = Number($("#incline-deg").value);
+    const el = $("#gravity-note");
+    el.textContent = $("#load-kind").value === "mass" && $("#gravity-mode").value === "incline" && m > 0 && isFinite(deg)
+      ? `Gravity along the axis: ${HT.fmt(m * 9.81 * Math.sin(deg * Math.PI / 180), 4)} N (opposes extension when positive).` : "";
+  }
+
+  function showSupplyKind() {
+    const k = $("#supply-kind").value;
+    $$("[data-supply]").forEach((l) => { l.hidden = l.dataset.supply !== k; });
+    $$("[data-supply-field]").forEach((i) => { i.disabled = i.dataset.supplyField !== k; });
   }
 
   function boreFromAreas() {
@@ -646,18 +705,224 @@
     if (rod >= 0) $('[data-path="axis.cylinder.area_b_m2"]').value = Number((ab * 1e4).toPrecision(6));
   }
 
+  // ---------- external force profile ----------
+  let forceRows = [];
+
+  function renderForces() {
+    const tb = $("#force-table tbody");
+    tb.innerHTML = forceRows.map((e, i) => `<tr data-force="${i}">
+      <td><input type="number" step="any" data-f="t_s" value="${esc(e.t_s)}" aria-label="force event ${i + 1} time"></td>
+      <td><select data-f="kind" aria-label="force event ${i + 1} kind"><option value="force_step"${e.kind === "force_step" ? " selected" : ""}>step</option><option value="force_ramp"${e.kind === "force_ramp" ? " selected" : ""}>ramp</option></select></td>
+      <td><input type="number" step="any" data-f="force_n" value="${esc(e.force_n)}" aria-label="force event ${i + 1} force"></td>
+      <td><input type="number" step="any" data-f="duration_s" value="${e.kind === "force_ramp" ? esc(e.duration_s) : ""}"${e.kind === "force_ramp" ? "" : " disabled"} aria-label="force event ${i + 1} ramp time"></td>
+      <td><button type="button" class="small" data-remove-force="${i}">remove</button> <span class="field-error" data-error-for="events[${i}]"></span></td></tr>`).join("");
+    $$("[data-force]", tb).forEach((tr) => $$("[data-f]", tr).forEach((inp) => inp.addEventListener("change", () => {
+      const e = forceRows[Number(tr.dataset.force)];
+      e[inp.dataset.f] = inp.dataset.f === "kind" ? inp.value : Number(inp.value);
+      if (e.kind === "force_step") delete e.duration_s; else if (e.duration_s == null) e.duration_s = 1;
+      renderForces();
+      scheduleCheck();
+    })));
+    $$("[data-remove-force]", tb).forEach((b) => b.addEventListener("click", () => { forceRows.splice(Number(b.dataset.removeForce), 1); renderForces(); scheduleCheck(); }));
+  }
+
+  // ---------- motion program editor ----------
+  /** The program being edited: start (m), repeat, segments as in the scenario. */
+  let program = { start_m: 0, repeat: 1, segments: [] };
+  /** The last server check: limits per direction, program as simulated. */
+  let lastCheck = null;
+
+  async function loadProgram(ref) {
+    let r = ref || {};
+    if (r.kind === "preset") {
+      try { r = await HT.api.get(`/programs/${encodeURIComponent(r.name)}`); } catch (e) { r = { start_m: 0, segments: [] }; }
+    }
+    program = { start_m: r.start_m || 0, repeat: r.repeat || 1, segments: (r.segments || []).map((s) => Object.assign({}, s)) };
+    renderProgram();
+  }
+
+  function strokeMm() { return Number($('[data-path="axis.cylinder.stroke_m"]').value); }
+
+  function segKind(s) { return s.type === "dwell" ? "dwell" : s.max_velocity_m_s != null ? "move_speed" : "move_time"; }
+
+  function renderProgram() {
+    $("#program-start").value = Number((program.start_m * 1e3).toPrecision(6));
+    $("#program-repeat").value = program.repeat;
+    const tb = $("#program-table tbody");
+    const durations = programDurations();
+    tb.innerHTML = program.segments.map((s, i) => {
+      const k = segKind(s);
+      const val = k === "move_speed" ? s.max_velocity_m_s * 1e3 : s.duration_s;
+      return `<tr data-seg="${i}"><td>${i + 1}</td>
+        <td><select data-s="kind" aria-label="segment ${i + 1} kind">
+          <option value="move_time"${k === "move_time" ? " selected" : ""}>move in a time</option>
+          <option value="move_speed"${k === "move_speed" ? " selected" : ""}>move at a speed limit</option>
+          <option value="dwell"${k === "dwell" ? " selected" : ""}>dwell</option></select></td>
+        <td><input type="number" step="any" data-s="to" value="${k === "dwell" ? "" : Number((s.to_m * 1e3).toPrecision(6))}"${k === "dwell" ? " disabled" : ""} aria-label="segment ${i + 1} target"></td>
+        <td><input type="number" step="any" data-s="value" value="${val == null || !isFinite(val) ? "" : Number(Number(val).toPrecision(6))}" aria-label="segment ${i + 1} ${k === "move_speed" ? "speed limit" : "time"}"> <span class="unit">${k === "move_speed" ? "mm/s" : "s"}</span></td>
+        <td class="num">${HT.fmt(durations[i], 4)}</td>
+        <td><button type="button" class="small" data-seg-up="${i}" aria-label="move segment ${i + 1} up">↑</button>
+          <button type="button" class="small" data-seg-remove="${i}" aria-label="remove segment ${i + 1}">remove</button>
+          <span class="field-error" data-error-for="reference.segments[${i}]"></span></td></tr>`;
+    }).join("");
+    $$("[data-seg]", tb).forEach((tr) => $$("[data-s]", tr).forEach((inp) => inp.addEventListener("change", () => editSegment(Number(tr.dataset.seg), inp))));
+    $$("[data-seg-remove]", tb).forEach((b) => b.addEventListener("click", () => { program.segments.splice(Number(b.dataset.segRemove), 1); programChanged(); }));
+    $$("[data-seg-up]", tb).forEach((b) => b.addEventListener("click", () => {
+      const i = Number(b.dataset.segUp);
+      if (i > 0) { const [s] = program.segments.splice(i, 1); program.segments.splice(i - 1, 0, s); programChanged(); }
+    }));
+    previewProgram();
+  }
+
+  function editSegment(i, inp) {
+    const s = program.segments[i], k = segKind(s);
+    const v = inp.value.trim() === "" ? NaN : Number(inp.value);
+    if (inp.dataset.s === "kind") {
+      const to = s.to_m != null ? s.to_m : endPosition(i);
+      const d = s.duration_s != null ? s.duration_s : 1;
+      program.segments[i] = inp.value === "dwell" ? { type: "dwell", duration_s: d }
+        : inp.value === "move_speed" ? { type: "quintic", to_m: to, max_velocity_m_s: 0.1 }
+          : { type: "quintic", to_m: to, duration_s: d };
+    } else if (inp.dataset.s === "to") {
+      s.to_m = v * 1e-3;
+    } else if (k === "move_speed") {
+      s.max_velocity_m_s = v * 1e-3;
+    } else {
+      s.duration_s = v;
+    }
+    programChanged();
+  }
+
+  /** Position at the end of segment i − 1 (where segment i starts). */
+  function endPosition(i) {
+    let x = program.start_m;
+    for (const s of program.segments.slice(0, i)) if (s.type === "quintic" && isFinite(s.to_m)) x = s.to_m;
+    return x;
+  }
+
+  /** Each segment's duration, s (a speed-limited move: 1.875·|Δx|/v, as the server computes). */
+  function programDurations() {
+    let x = program.start_m;
+    return program.segments.map((s) => {
+      if (s.type !== "quintic") return s.duration_s;
+      const d = s.max_velocity_m_s != null ? 1.875 * Math.abs(s.to_m - x) / s.max_velocity_m_s : s.duration_s;
+      x = s.to_m;
+      return d;
+    });
+  }
+
+  function programChanged() {
+    renderProgram();
+    scheduleCheck();
+  }
+
+  /** Local checks in the form's units (mm, mm/s, s); the server checks capacity. */
+  function programMessages() {
+    const out = [], stroke = strokeMm(), x0 = program.start_m * 1e3;
+    if (!isFinite(x0) || x0 < 0 || x0 > stroke) out.push(`Start position ${HT.fmt(x0, 4)} mm is outside the stroke 0 … ${HT.fmt(stroke, 4)} mm.`);
+    if (!program.segments.length) out.push("The program needs at least one segment.");
+    if (!(Number.isInteger(program.repeat) && program.repeat >= 1)) out.push("Repeat count must be a whole number ≥ 1.");
+    const dur = programDurations();
+    program.segments.forEach((s, i) => {
+      const n = `Segment ${i + 1}`;
+      if (s.type === "quintic") {
+        const to = s.to_m * 1e3;
+        if (!isFinite(to)) out.push(`${n}: enter the target position in mm.`);
+        else if (to < 0 || to > stroke) out.push(`${n}: target ${HT.fmt(to, 4)} mm is outside the stroke 0 … ${HT.fmt(stroke, 4)} mm.`);
+        if (s.max_velocity_m_s != null && !(s.max_velocity_m_s > 0)) out.push(`${n}: the speed limit must be > 0 mm/s.`);
+        else if (s.max_velocity_m_s != null && Math.abs(s.to_m - endPosition(i)) < 1e-9) out.push(`${n}: a move at a speed limit needs a distance (use a dwell to hold).`);
+      }
+      if (!(dur[i] > 0 && dur[i] <= 3600)) out.push(`${n}: the time must be in (0, 3600] s.`);
+    });
+    const end = endPosition(program.segments.length);
+    if (program.repeat > 1 && Math.abs(end - program.start_m) > 1e-9) out.push(`A repeated program must end where it starts (${HT.fmt(x0, 4)} mm); it ends at ${HT.fmt(end * 1e3, 4)} mm.`);
+    return out;
+  }
+
+  /** Position and velocity of one pass, sampled for the preview (quintic (SPEC §5)). */
+  function sampleProgram() {
+    const t = [], x = [], v = [], dur = programDurations();
+    let t0 = 0, x0 = program.start_m;
+    program.segments.forEach((s, i) => {
+      const T = dur[i];
+      if (!(T > 0) || !isFinite(T)) return;
+      const to = s.type === "quintic" && isFinite(s.to_m) ? s.to_m : x0, d = to - x0;
+      const n = Math.max(8, Math.min(200, Math.round(T * 40)));
+      for (let k = 0; k <= n; k++) {
+        const r = k / n;
+        t.push(t0 + r * T);
+        x.push((x0 + d * (10 * r ** 3 - 15 * r ** 4 + 6 * r ** 5)) * 1e3);
+        v.push(d / T * (30 * r ** 2 - 60 * r ** 3 + 30 * r ** 4) * 1e3);
+      }
+      t0 += T;
+      x0 = to;
+    });
+    return { t, x, v, total: t0 };
+  }
+
+  function previewProgram() {
+    const p = sampleProgram(), stroke = strokeMm();
+    if (p.t.length < 2) { $("#plot-program-x").innerHTML = ""; $("#plot-program-v").innerHTML = ""; return; }
+    const flat = (y) => p.t.map(() => y);
+    HT.staticPlot($("#plot-program-x"), "Program position [mm] with the stroke limits", p.t,
+      [["position", p.x, HT.COLORS.ref], ["stroke 0", flat(0), HT.COLORS.neg, true], ["stroke end", flat(stroke), HT.COLORS.neg, true]], { sync: "program", height: 170 });
+    const lines = [["velocity", p.v, HT.COLORS.act]];
+    const cap = lastCheck && lastCheck.limits && lastCheck.limits.capacity_mm_s;
+    if (cap) lines.push(["capacity extending", flat(cap[0]), HT.COLORS.pos, true], ["capacity retracting", flat(-cap[1]), HT.COLORS.pos, true]);
+    HT.staticPlot($("#plot-program-v"), "Program velocity [mm/s]" + (cap ? " with the valve's capacity per direction" : ""), p.t, lines, { sync: "program", height: 170 });
+    const reps = program.repeat > 1 ? ` × ${program.repeat} repeats = ${HT.fmt(p.total * program.repeat, 4)} s` : "";
+    $("#program-summary").textContent = `One pass: ${HT.fmt(p.total, 4)} s${reps}. The run starts at the program's start position and lasts the whole program (no separate duration to keep in step).`;
+  }
+
+  let checkTimer = null;
+  function scheduleCheck() {
+    clearTimeout(checkTimer);
+    checkTimer = setTimeout(runCheck, 350);
+  }
+
+  /** As-you-type: local messages, then the server's validation and limits. */
+  async function runCheck() {
+    const local = programMessages();
+    let res = null;
+    try { res = await HT.api.post("/scenario/check", collect()); } catch (e) { res = null; }
+    lastCheck = res;
+    const items = local.map((m) => ({ cls: "error", text: m }));
+    if (res && !res.valid && res.error) items.push({ cls: "error", text: `${res.error.message} — ${res.error.field}` });
+    const l = res && res.limits;
+    if (l) {
+      ["extending", "retracting"].forEach((dir, i) => {
+        const cls = l.utilisation[i] > 1 ? "error" : l.utilisation[i] > 0.9 ? "warning" : "ok";
+        items.push({ cls, text: `${dir}: peak ${HT.fmt(l.peak_mm_s[i], 3)} mm/s of the valve's ${HT.fmt(l.capacity_mm_s[i], 3)} mm/s at this load and supply (${HT.fmt(l.utilisation[i] * 100, 3)} %)` });
+      });
+      if (l.blocker) items.push({ cls: "error blocker", text: `${l.blocker.message} ${l.blocker.way_out}.` });
+      (l.warnings || []).filter((w) => w.code !== "sizing").forEach((w) => items.push({ cls: "warning", text: w.message }));
+    }
+    $("#program-messages").innerHTML = items.map((m) => `<li class="${m.cls}">${esc(m.text)}</li>`).join("");
+    body.dataset.programCheck = String(Date.now());
+    previewProgram();
+  }
+
   /** The form's values written into a copy of the scenario. */
   function collect() {
     const s = JSON.parse(JSON.stringify(scenario));
+    // Sections rebuilt from the form: only the chosen kind's fields remain.
+    s.axis.load = { kind: $("#load-kind").value };
+    s.axis.supply = { kind: $("#supply-kind").value };
     $$("[data-path]").forEach((inp) => {
-      if (inp.disabled) return;
+      if (inp.disabled || (inp.closest("label") && inp.closest("label").hidden)) return;
       if (inp.tagName === "SELECT") { HT.setPath(s, inp.dataset.path, inp.value); return; }
       const raw = inp.value.trim();
+      if (raw === "" && inp.dataset.optional) { delPath(s, inp.dataset.path); return; }
       // An empty or non-numeric field is sent as-is so the API names it.
       const v = raw === "" ? null : Number(raw);
       HT.setPath(s, inp.dataset.path, v == null || isNaN(v) ? raw : v * Number(inp.dataset.scale || 1));
     });
-    if (s.reference && s.reference.kind !== "preset") s.reference = { kind: "preset", name: $("#program").value };
+    s.reference = { kind: "segments", start_m: program.start_m, segments: program.segments, repeat: program.repeat };
+    // The run follows the program: no stale start or duration (issue #11).
+    if (s.sim) { delete s.sim.duration_s; delete s.sim.initial_position_m; }
+    const other = (s.events || []).filter((e) => e.kind !== "force_step" && e.kind !== "force_ramp");
+    s.events = other.concat(forceRows);
+    if (!s.events.length) delete s.events;
     return s;
   }
 
@@ -670,7 +935,7 @@
       $("#save-status").textContent = "Saved.";
       return true;
     } catch (e) {
-      $("#save-status").textContent = "";
+      $("#save-status").textContent = "Not saved – correct the field marked below; your entries stay in the form.";
       if (e instanceof HT.ApiError) showApiError(e); else showError(String(e));
       throw e;
     }
@@ -682,8 +947,9 @@
       const keep = controller();
       scenario = s;
       if (keep && keep.kind) scenario.controller = keep;
-      fillForm();
+      await fillForm();
       $("#save-status").textContent = "Preset loaded – press Save axis to keep it.";
+      scheduleCheck();
     } catch (e) {
       showError("Preset not available: " + e.message);
     }
@@ -772,6 +1038,7 @@
     if (userAction) {
       HT.setPath(scenario, "axis.valve", { catalog_id: id });
       $("#save-status").textContent = "Valve changed – press Save axis to keep it.";
+      scheduleCheck();
     }
     renderValveList();
     try {
@@ -793,13 +1060,14 @@
     let series = [];
     try { series = await HT.api.get("/catalog/cylinders"); } catch (e) { return; }
     const sel = $("#cyl-series"), pair = $("#cyl-pair");
-    for (const c of series) sel.add(new Option(c.name, c.id));
+    for (const c of series) sel.add(new Option(c.name + (c.pairs && c.pairs.length ? "" : " (no bore/rod pairs on file)"), c.id));
     sel.addEventListener("change", () => {
       const c = series.find((x) => x.id === sel.value);
       pair.innerHTML = '<option value="">–</option>';
-      pair.disabled = !c;
-      $("#cyl-series-note").textContent = c ? `Source ${c.source || ""}${c.nominal_pressure_bar ? " · nominal " + c.nominal_pressure_bar + " bar" : ""}. ${(c.notes || []).join(" ")}` : "";
+      pair.disabled = !c || !(c.pairs || []).length;
+      $("#cyl-series-note").textContent = c ? `Source ${c.source || ""}${c.nominal_pressure_bar ? " · nominal " + c.nominal_pressure_bar + " bar" : ""}. ${(c.notes || []).join(" ")}${(c.pairs || []).length ? "" : " No bore/rod pairs are on file for this series: enter bore and rod from its data sheet."}` : "";
       if (!c) return;
+      if (c.nominal_pressure_bar) { $("#cyl-rated").value = c.nominal_pressure_bar; scheduleCheck(); }
       for (const p of c.pairs || []) for (const r of p.rods_mm || []) pair.add(new Option(`Ø${p.bore_mm} / Ø${r} mm`, `${p.bore_mm}/${r}`));
     });
     pair.addEventListener("change", () => {
@@ -808,13 +1076,45 @@
       $("#cyl-bore").value = b;
       $("#cyl-rod").value = r;
       areasFromBore();
+      scheduleCheck();
     });
+  }
+
+  function bindProgramEditor() {
+    $("#program-start").addEventListener("change", (e) => { program.start_m = Number(e.target.value) * 1e-3; programChanged(); });
+    $("#program-repeat").addEventListener("change", (e) => { program.repeat = Number(e.target.value); programChanged(); });
+    $("#add-move").addEventListener("click", () => {
+      const from = endPosition(program.segments.length);
+      const stroke = strokeMm() * 1e-3;
+      const to = stroke > 0 ? (from < stroke / 2 ? 0.9 * stroke : 0.1 * stroke) : from;
+      program.segments.push({ type: "quintic", to_m: Number(to.toPrecision(4)), duration_s: 2 });
+      programChanged();
+    });
+    $("#add-dwell").addEventListener("click", () => { program.segments.push({ type: "dwell", duration_s: 1 }); programChanged(); });
+    $("#program-preset").addEventListener("change", async (e) => {
+      if (!e.target.value) return;
+      await loadProgram({ kind: "preset", name: e.target.value });
+      e.target.value = "";
+      scheduleCheck();
+    });
+    $("#program-fit").addEventListener("click", fitProgramToStroke);
+  }
+
+  /** Map the program's positions linearly onto 10–90 % of this stroke (times kept). */
+  function fitProgramToStroke() {
+    const xs = [program.start_m].concat(program.segments.filter((s) => s.type === "quintic").map((s) => s.to_m));
+    const lo = Math.min(...xs), hi = Math.max(...xs), stroke = strokeMm() * 1e-3;
+    if (!(stroke > 0)) return;
+    const map = (x) => Number((hi > lo ? 0.1 * stroke + (x - lo) / (hi - lo) * 0.8 * stroke : stroke / 2).toPrecision(4));
+    program.start_m = map(program.start_m);
+    program.segments.forEach((s) => { if (s.type === "quintic") s.to_m = map(s.to_m); });
+    programChanged();
   }
 
   async function initSetup() {
     await loadSession();
     scenario = session.scenario;
-    fillForm();
+    await fillForm();
     $("#cyl-bore").addEventListener("input", areasFromBore);
     $("#cyl-rod").addEventListener("input", areasFromBore);
     $("#preset-axis2").addEventListener("click", () => loadPreset("axis2"));
@@ -822,8 +1122,17 @@
     $("#save-setup").addEventListener("click", () => saveSetup().catch(() => {}));
     $("#valve-search").addEventListener("input", renderValveList);
     $("#valve-filter").addEventListener("change", renderValveList);
+    $("#load-kind").addEventListener("change", showLoadKind);
+    $("#gravity-mode").addEventListener("change", showLoadKind);
+    $("#supply-kind").addEventListener("change", showSupplyKind);
+    $("#add-force").addEventListener("click", () => { forceRows.push({ t_s: 1, kind: "force_step", force_n: 1000 }); renderForces(); scheduleCheck(); });
+    bindProgramEditor();
+    // Every form change re-checks the program against stroke and capacity.
+    $("main") && $("main").addEventListener("input", (e) => { if (e.target.matches("[data-path], #cyl-bore, #cyl-rod")) { gravityNote(); scheduleCheck(); } });
+    document.addEventListener("change", (e) => { if (e.target.matches("[data-path], select")) scheduleCheck(); });
     beforeNext = saveSetup;
     cylinderSeries();
+    scheduleCheck();
     try {
       const list = await HT.api.get("/catalog/valves");
       valves = Array.isArray(list) ? list : list.valves || [];
@@ -900,6 +1209,41 @@
     }
   }
 
+  // ---------- looking back at an earlier step ----------
+  /** The rule each live step installs on arrival (server: wizard::arrival_controller). */
+  const STEP_RULES = { step2: "δ = 100 and δ_isw = 0, γ̄ kept", step3: "δ = 100, γ̄ and δ_isw kept" };
+
+  /**
+   * A tab to an earlier tuning step shows it for review only: its rule is
+   * not in force (the session runs the later step's parameters), so its
+   * knobs are locked until the engineer moves the wizard back here, which
+   * installs the step's rule (issue #11).
+   */
+  function reviewMode() {
+    if (!["step2", "step3", "step4"].includes(step)) return;
+    const banner = document.createElement("div");
+    banner.className = "review-banner";
+    banner.id = "review-banner";
+    banner.innerHTML = `You are looking back at this step; the session is at <b>${esc(session.wizard_step)}</b> and runs ${esc(describeController(controller()))}. `
+      + `The knobs are locked because this step's rule${STEP_RULES[step] ? " (" + STEP_RULES[step] + ")" : ""} is not in force. `
+      + `<button type="button" id="retune-here">Re-tune from this step</button>`;
+    const main = $("main");
+    main.insertBefore(banner, main.firstChild);
+    body.dataset.review = "true";
+    const allowed = (b) => b.id === "retune-here" || b.id === "pause" || b.closest("nav");
+    main.addEventListener("click", (ev) => {
+      const b = ev.target.closest("button");
+      if (b && !allowed(b)) { ev.preventDefault(); ev.stopImmediatePropagation(); showError("This step is shown for review: use “Re-tune from this step” to change its parameter."); }
+    }, true);
+    $$("main .columns input[type=number], main .columns input[type=range]").forEach((i) => { i.disabled = true; });
+    $("#retune-here").addEventListener("click", async () => {
+      try {
+        await HT.api.patchSession(sid, { wizard_step: step });
+        location.reload();
+      } catch (e) { reportError(e); }
+    });
+  }
+
   // ---------- boot ----------
   const INIT = { setup: initSetup, step1: initStep1, step2: initStep2, step3: initStep3, step4: initStep4, verify: initVerify, export: initExport };
   async function boot() {
@@ -915,6 +1259,7 @@
         return;
       }
       await INIT[step]();
+      if (STEPS.indexOf(step) < STEPS.indexOf(session.wizard_step)) reviewMode();
       body.dataset.ready = "true";
     } catch (e) {
       showError(e.message || String(e));
