@@ -38,7 +38,7 @@ pub struct AxisLimits {
 }
 
 /// Check a validated scenario (its document gives the ratings).
-pub fn check(doc: &Value, sc: &Scenario) -> AxisLimits {
+pub fn check(doc: &Value, sc: &Scenario, cat: &valve_catalog::Catalog) -> AxisLimits {
     let (v_ext, v_ret) = engine::peak_speeds(&sc.reference, sc.sim.control_period_s);
     let (sizing, mut warnings) = engine::sizing(sc, v_ext, -v_ret);
     let cap = |k: &str| sizing[k]["capacity_m_s"].as_f64().unwrap_or(0.0);
@@ -46,7 +46,7 @@ pub fn check(doc: &Value, sc: &Scenario) -> AxisLimits {
     let peak = [v_ext * 1e3, -v_ret * 1e3];
     let capacity = [cap("extend") * 1e3, cap("retract") * 1e3];
     let utilisation = [util("extend"), util("retract")];
-    warnings.extend(pressure_warnings(doc, sc));
+    warnings.extend(pressure_warnings(doc, sc, cat));
     warnings.extend(stale_warnings(doc, sc));
     AxisLimits {
         blocker: blocker(sc, peak, capacity, utilisation),
@@ -60,7 +60,7 @@ pub fn check(doc: &Value, sc: &Scenario) -> AxisLimits {
 /// The blocker of a document, if it validates and the program is too fast.
 pub fn blocker_of(doc: &Value, resolver: &dyn sim_core::ValveResolver) -> Option<Blocker> {
     let sc = engine::validate(doc, resolver).ok()?;
-    check(doc, &sc).blocker
+    check(doc, &sc, valve_catalog::Catalog::builtin()).blocker
 }
 
 fn blocker(sc: &Scenario, peak: [f64; 2], cap: [f64; 2], util: [f64; 2]) -> Option<Blocker> {
@@ -110,12 +110,12 @@ fn blocker(sc: &Scenario, peak: [f64; 2], cap: [f64; 2], util: [f64; 2]) -> Opti
 }
 
 /// Supply pressure above the valve's or the cylinder's rating.
-fn pressure_warnings(doc: &Value, sc: &Scenario) -> Vec<Value> {
+fn pressure_warnings(doc: &Value, sc: &Scenario, cat: &valve_catalog::Catalog) -> Vec<Value> {
     let p_s = sc.plant.supply.nominal_pressure_pa();
     let mut out = Vec::new();
     let valve_rating = doc["axis"]["valve"]["catalog_id"]
         .as_str()
-        .and_then(|id| valve_catalog::Catalog::builtin().get(id))
+        .and_then(|id| cat.get(id))
         .and_then(|v| v.entry.max_pressure_bar.as_ref().map(|p| p.value * 1e5));
     let cylinder_rating = doc["axis"]["cylinder"]["rated_pressure_pa"].as_f64();
     for (what, rating) in [("valve", valve_rating), ("cylinder", cylinder_rating)] {
@@ -237,7 +237,7 @@ mod tests {
     fn the_seed_programs_are_not_blocked() {
         for name in ["axis2_tc1", "axis3_tc3"] {
             let (doc, sc) = preset(name);
-            let l = check(&doc, &sc);
+            let l = check(&doc, &sc, valve_catalog::Catalog::builtin());
             assert!(l.blocker.is_none(), "{name}: {:?}", l.blocker);
         }
     }
@@ -253,7 +253,9 @@ mod tests {
             {"type": "quintic", "to_m": 0.1, "duration_s": 1.3}]});
         doc["sim"] = json!({});
         let sc = Scenario::from_value(doc.clone(), &sim_core::NoCatalog).expect("valid");
-        let b = check(&doc, &sc).blocker.expect("blocked");
+        let b = check(&doc, &sc, valve_catalog::Catalog::builtin())
+            .blocker
+            .expect("blocked");
         assert!(
             b.message.contains("retracting the program asks 577 mm/s"),
             "{}",
@@ -272,7 +274,7 @@ mod tests {
         doc["axis"]["cylinder"]["rated_pressure_pa"] = json!(100e5);
         doc["sim"]["initial_position_m"] = json!(0.1);
         let sc = Scenario::from_value(doc.clone(), &sim_core::NoCatalog).expect("valid");
-        let codes: Vec<String> = check(&doc, &sc)
+        let codes: Vec<String> = check(&doc, &sc, valve_catalog::Catalog::builtin())
             .warnings
             .iter()
             .map(|w| w["code"].as_str().unwrap_or("").to_string())

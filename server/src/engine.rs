@@ -226,7 +226,7 @@ fn supply_pa(p: &sim_core::PlantParams) -> f64 {
 
 /// Step numbers: μ, σ, K̂_vA, Ĝ range, the linear model and critical
 /// position, the PI benchmark design and sizing warnings.
-pub fn derived(doc: &Value, resolver: &dyn ValveResolver) -> Value {
+pub fn derived(doc: &Value, resolver: &dyn ValveResolver, cat: &valve_catalog::Catalog) -> Value {
     let sc = match validate(doc, resolver) {
         Ok(s) => s,
         Err(e) => return json!({ "error": { "field": e.field, "message": e.message } }),
@@ -243,7 +243,7 @@ pub fn derived(doc: &Value, resolver: &dyn ValveResolver) -> Value {
     let (v_ext, v_ret) = peak_speeds(&sc.reference, sc.sim.control_period_s);
     let (sizing, _) = sizing(&sc, v_ext, -v_ret);
     // Sizing, pressure-rating and stale-setting warnings (issue #11).
-    let limits = crate::axis_check::check(doc, &sc);
+    let limits = crate::axis_check::check(doc, &sc, cat);
     let mut warnings = limits.warnings.clone();
     let (linear, pi) = match &report {
         Ok(r) => (to_json(r), to_json(&r.benchmark_pi)),

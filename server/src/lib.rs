@@ -13,6 +13,7 @@ pub mod live;
 pub mod sessions;
 pub mod state;
 pub mod store;
+pub mod user_catalog;
 pub mod wizard;
 
 use std::future::Future;
@@ -35,7 +36,9 @@ pub async fn serve_with_listener(
     let store = store::Store::open(&config.data_dir)?;
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let limits = listen::ConnLimits::from_limits(&config.limits);
-    let state = AppState::new(config, store, stop_rx.clone());
+    let users = user_catalog::UserCatalog::open(&config.data_dir)
+        .map_err(|e| anyhow::anyhow!("user valve catalogue: {e}"))?;
+    let state = AppState::new(config, store, stop_rx.clone()).with_user_catalog(users);
     let live = state.live.clone();
     let jobs = state.jobs.clone();
     let sockets = state.sockets.clone();

@@ -9,6 +9,7 @@ use crate::config::ServerConfig;
 use crate::jobs::JobRegistry;
 use crate::live::LiveRegistry;
 use crate::store::Store;
+use crate::user_catalog::UserCatalog;
 
 /// Everything a request may need.
 #[derive(Clone)]
@@ -19,6 +20,8 @@ pub struct AppState {
     /// Bounds concurrent CPU-bound batch runs (simulate, evaluate, verify).
     pub batch: Arc<Semaphore>,
     pub resolver: Arc<dyn ValveResolver + Send + Sync>,
+    /// Built-in plus user valves (issue #11); `resolver` resolves through it.
+    pub user_catalog: Arc<UserCatalog>,
     /// Background tuning jobs (sweeps, commissioning, robustness checks).
     pub jobs: Arc<JobRegistry>,
     /// Derived step numbers by scenario document (the linear analysis and
@@ -31,14 +34,24 @@ pub struct AppState {
 }
 
 impl AppState {
+    /// Use (and persist to) this user catalogue.
+    pub fn with_user_catalog(mut self, cat: UserCatalog) -> Self {
+        let cat = Arc::new(cat);
+        self.resolver = cat.clone();
+        self.user_catalog = cat;
+        self
+    }
+
     pub fn new(config: ServerConfig, store: Store, shutdown: watch::Receiver<bool>) -> Self {
         let limits = &config.limits;
         let live = LiveRegistry::new(limits.max_live, limits.stream_buffer);
         let batch = Semaphore::new(limits.batch_permits().max(1));
+        let user_catalog = Arc::new(UserCatalog::builtin_only());
         Self {
             live: Arc::new(live),
             batch: Arc::new(batch),
-            resolver: crate::engine::resolver(),
+            resolver: user_catalog.clone(),
+            user_catalog,
             jobs: Arc::new(JobRegistry::new(limits.max_jobs)),
             store,
             shutdown,

@@ -981,7 +981,7 @@
     $("#valve-list").innerHTML = shown.length
       ? shown.map((v) => `<li><button type="button" data-valve="${esc(v.id)}"${v.id === sel ? ' class="selected"' : ""}>
           <b>${esc(v.manufacturer || "")} ${esc((v.type_code && v.type_code.value) || v.type_code || v.id)}</b>
-          <span class="muted small">${esc(v.size || "")} · ${HT.fmt(v.rated_flow_l_min, 3)} l/min at ${HT.fmt(v.rated_dp_per_edge_bar, 2)} bar/edge · σ = ${HT.fmt(valveSigma(v), 2)} · ${esc(v.characteristic || "")}, overlap ${HT.fmt(v.overlap_percent, 2)} %${v.has_estimates ? " · some values estimated" : ""}</span></button></li>`).join("")
+          <span class="muted small">${esc(v.size || "")} · ${HT.fmt(v.rated_flow_l_min, 3)} l/min at ${HT.fmt(v.rated_dp_per_edge_bar, 2)} bar/edge · σ = ${HT.fmt(valveSigma(v), 2)} · ${esc(v.characteristic || "")}, overlap ${HT.fmt(v.overlap_percent, 2)} %${v.has_estimates ? " · some values estimated" : ""}</span>${v.user_defined ? ' <span class="badge">user</span>' : ""}</button></li>`).join("")
       : '<li class="muted">No valve matches.</li>';
     $$("[data-valve]").forEach((b) => b.addEventListener("click", () => selectValve(b.dataset.valve, true)));
   }
@@ -1052,6 +1052,47 @@
     } catch (e) {
       $("#valve-selected").textContent = id;
       $("#valve-facts tbody").innerHTML = `<tr><td colspan="3" class="muted">${esc(e.message)}</td></tr>`;
+    }
+  }
+
+  // ---------- user-defined valve (data sheet → user catalogue) ----------
+  /** The data-sheet form as the catalogue's flat user-valve input (docs/catalog.md). */
+  function userValveInput() {
+    const num = (sel) => { const r = $(sel).value.trim(); return r === "" ? undefined : Number(r); };
+    const manufacturer = $("#uv-manufacturer").value.trim(), type = $("#uv-type").value.trim();
+    const slug = (manufacturer + "-" + type).toLowerCase().replace(/[^a-z0-9]+/g, "-").replace(/^-|-$/g, "");
+    const spool = $("#uv-spool").value;
+    const v = {
+      id: "user-" + (slug || "valve"), manufacturer, type_code: type, class: $("#uv-class").value,
+      rated_flow_l_min: num("#uv-flow"), rated_dp_bar: num("#uv-dp"), rated_dp_basis: $("#uv-basis").value,
+      sigma: spool === "custom" ? num("#uv-sigma") : Number(spool), overlap_percent: num("#uv-overlap") || 0,
+      characteristic: $("#uv-char").value, max_pressure_bar: num("#uv-pmax"),
+    };
+    if (num("#uv-bw") != null) v[$("#uv-bw-kind").value] = num("#uv-bw");
+    if (num("#uv-slew") != null) v.slew_per_s = num("#uv-slew") / 100;
+    if (num("#uv-delay") != null) v.delay_s = num("#uv-delay") / 1000;
+    const rows = $("#uv-table").value.split(/\n/).map((l) => l.trim()).filter(Boolean)
+      .map((l) => l.split(/[:;,\s]+/).map(Number));
+    if (rows.length) {
+      const pct = rows.some(([u, f]) => u > 1 || f > 1);
+      v.flow_curve = rows.map(([u, f]) => (pct ? [u / 100, f / 100] : [u, f]));
+    }
+    Object.keys(v).forEach((k) => v[k] === undefined && delete v[k]);
+    return v;
+  }
+
+  async function saveUserValve() {
+    $("#uv-status").textContent = "Saving…";
+    try {
+      const [id] = await HT.api.post("/catalog/user-valves", userValveInput());
+      const list = await HT.api.get("/catalog/valves");
+      valves = Array.isArray(list) ? list : list.valves || [];
+      await selectValve(id, true);
+      $("#uv-status").textContent = `Added ${id} to your catalogue and selected it.`;
+    } catch (e) {
+      $("#uv-status").textContent = "";
+      const field = e.field ? ` (${e.field})` : "";
+      $("#uv-status").innerHTML = `<span class="error">${esc(e.message)}${esc(field)}</span>`;
     }
   }
 
@@ -1127,6 +1168,8 @@
     $("#supply-kind").addEventListener("change", showSupplyKind);
     $("#add-force").addEventListener("click", () => { forceRows.push({ t_s: 1, kind: "force_step", force_n: 1000 }); renderForces(); scheduleCheck(); });
     bindProgramEditor();
+    $("#uv-save").addEventListener("click", saveUserValve);
+    $("#uv-spool").addEventListener("change", (e) => { $("#uv-sigma").disabled = e.target.value !== "custom"; });
     // Every form change re-checks the program against stroke and capacity.
     $("main") && $("main").addEventListener("input", (e) => { if (e.target.matches("[data-path], #cyl-bore, #cyl-rod")) { gravityNote(); scheduleCheck(); } });
     document.addEventListener("change", (e) => { if (e.target.matches("[data-path], select")) scheduleCheck(); });

@@ -22,7 +22,7 @@ pub fn run(path: &Path, bode_points: usize) -> Result<(), CliError> {
 
 /// Parse, validate and analyse a scenario document.
 pub fn analyze_text(text: &str, bode_points: usize) -> Result<AnalysisReport, CliError> {
-    let scenario = Scenario::from_json(text, valve_catalog::Catalog::builtin())
+    let scenario = Scenario::from_json(text, &*super::catalog()?)
         .map_err(|e| CliError::Invalid(e.to_string()))?;
     let req = AnalysisRequest {
         plant: &scenario.plant,

@@ -23,6 +23,14 @@ pub enum CatalogCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Add valves from a data-sheet file to the user catalogue of the data
+    /// directory ($HYDROTUNE_DATA_DIR): JSON (object or array) or CSV (by
+    /// the `.csv` extension); see docs/catalog.md.
+    Import { file: std::path::PathBuf },
+    /// Remove a valve from the user catalogue.
+    Remove { id: String },
+    /// Print the user catalogue as JSON (re-importable).
+    Export,
     /// List the cylinder series and their ISO bore/rod pairs.
     Cylinders {
         /// Print JSON instead of text.
@@ -74,14 +82,37 @@ enum CharArg {
 }
 
 pub fn run(cmd: CatalogCommand) -> Result<(), CliError> {
-    let cat = Catalog::builtin();
+    let users = super::user_catalog()?;
+    let cat = users.catalog();
     let out = match cmd {
-        CatalogCommand::List(args) => list(cat, &args)?,
-        CatalogCommand::Show { id, json } => show(cat, &id, json)?,
+        CatalogCommand::List(args) => list(&cat, &args)?,
+        CatalogCommand::Show { id, json } => show(&cat, &id, json)?,
         CatalogCommand::Cylinders { json } => cylinders(json)?,
+        CatalogCommand::Import { file } => import(&users, &file)?,
+        CatalogCommand::Remove { id } => match users.remove(&id) {
+            Ok(true) => format!("removed {id}\n"),
+            Ok(false) => return Err(CliError::Invalid(format!("no user valve `{id}`"))),
+            Err(e) => return Err(CliError::Failed(e.to_string())),
+        },
+        CatalogCommand::Export => to_json(&users.export_json())?,
     };
     print!("{out}");
     Ok(())
+}
+
+fn import(
+    users: &crate::user_catalog::UserCatalog,
+    file: &std::path::Path,
+) -> Result<String, CliError> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| CliError::Invalid(format!("{}: cannot read: {e}", file.display())))?;
+    let csv = file
+        .extension()
+        .is_some_and(|x| x.eq_ignore_ascii_case("csv"));
+    let ids = users
+        .import(&text, csv)
+        .map_err(|e| CliError::Invalid(e.to_string()))?;
+    Ok(format!("added {} (user catalogue)\n", ids.join(", ")))
 }
 
 fn to_json<T: serde::Serialize>(v: &T) -> Result<String, CliError> {
@@ -128,7 +159,7 @@ fn list(cat: &Catalog, a: &ListArgs) -> Result<String, CliError> {
     }
     let _ = writeln!(
         s,
-        "{} valve(s); 'est' = some model parameter is estimated (see `catalog show ID`)",
+        "{} valve(s); 'est' = some model parameter is estimated (see `catalog show ID`); [user] = your own entry",
         rows.len()
     );
     Ok(s)
@@ -136,7 +167,7 @@ fn list(cat: &Catalog, a: &ListArgs) -> Result<String, CliError> {
 
 fn summary_line(r: &ValveSummary) -> String {
     format!(
-        "{:<28} {:<14} {:<6} {:>8.1} {:>7.1} b {:>5.2} {:<11} {:>5.1}  {}\n",
+        "{:<28} {:<14} {:<6} {:>8.1} {:>7.1} b {:>5.2} {:<11} {:>5.1}  {}{}\n",
         r.id,
         r.family,
         r.size,
@@ -145,7 +176,8 @@ fn summary_line(r: &ValveSummary) -> String {
         r.sigma,
         format!("{:?}", r.characteristic).to_lowercase(),
         r.overlap_percent,
-        if r.has_estimates { "yes" } else { "no" }
+        if r.has_estimates { "yes" } else { "no" },
+        if r.user_defined { "  [user]" } else { "" }
     )
 }
 

@@ -79,6 +79,22 @@ impl std::fmt::Display for CliError {
     }
 }
 
+/// The catalogue the CLI resolves `axis.valve.catalog_id` with: the
+/// built-in entries plus the user catalogue of the data directory
+/// (`$HYDROTUNE_DATA_DIR`, else the serve default), as the server does.
+pub fn catalog() -> Result<std::sync::Arc<valve_catalog::Catalog>, CliError> {
+    user_catalog().map(|c| c.catalog())
+}
+
+/// The data directory's user catalogue (`catalog import` writes to it).
+pub fn user_catalog() -> Result<crate::user_catalog::UserCatalog, CliError> {
+    let dir = std::env::var_os("HYDROTUNE_DATA_DIR")
+        .filter(|v| !v.is_empty())
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(crate::config::default_data_dir);
+    crate::user_catalog::UserCatalog::open(&dir).map_err(|e| CliError::Invalid(e.to_string()))
+}
+
 /// Run a parsed command line; prints errors to stderr as one line.
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {

@@ -23,7 +23,7 @@ pub fn run(scenario: &Path, trace: Option<&Path>) -> Result<(), CliError> {
             scenario.display()
         )))
     })?;
-    let scenario = Scenario::from_json(&text, valve_catalog::Catalog::builtin())
+    let scenario = Scenario::from_json(&text, &*super::catalog()?)
         .map_err(|e| CliError::Invalid(one_line(e)))?;
     let options = RunOptions {
         trace_every: 1,

@@ -105,8 +105,7 @@ pub fn run(args: TuneArgs) -> Result<(), CliError> {
         .map_err(|e| invalid(format!("--precision: {}", e.message)))?;
     let text = std::fs::read_to_string(&args.scenario)
         .map_err(|e| invalid(format!("{}: cannot read: {e}", args.scenario.display())))?;
-    let scenario =
-        Scenario::from_json(&text, valve_catalog::Catalog::builtin()).map_err(invalid)?;
+    let scenario = Scenario::from_json(&text, &*super::catalog()?).map_err(invalid)?;
     let opts = options(&args);
     opts.validate()
         .map_err(|e| invalid(format!("option {e}")))?;

@@ -61,7 +61,7 @@ pub async fn check(
         valid: true,
         error: None,
         program: Some(program),
-        limits: Some(axis_check::check(&doc, &sc)),
+        limits: Some(axis_check::check(&doc, &sc, &state.user_catalog.catalog())),
     })
 }
 

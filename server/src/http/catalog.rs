@@ -2,12 +2,14 @@
 //! valve-catalog crate lands, the valve and cylinder catalogue.
 
 use axum::Json;
-use axum::extract::Path;
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, StatusCode, header};
 use serde::Serialize;
 use serde_json::Value;
 use utoipa::ToSchema;
 
 use super::error::{ApiError, ErrorBody};
+use crate::state::AppState;
 
 /// A preset in the listing.
 #[derive(Debug, Serialize, ToSchema)]
@@ -47,6 +49,7 @@ pub async fn preset(Path(name): Path<String>) -> Result<Json<Value>, ApiError> {
            ("class" = Option<String>, Query), ("text" = Option<String>, Query)),
     responses((status = 200, body = Vec<Object>), (status = 400, body = ErrorBody)))]
 pub async fn valves(
+    State(state): State<AppState>,
     q: Result<
         axum::extract::Query<valve_catalog::catalog::ValveFilter>,
         axum::extract::rejection::QueryRejection,
@@ -54,7 +57,7 @@ pub async fn valves(
 ) -> Result<Json<Value>, ApiError> {
     let axum::extract::Query(filter) =
         q.map_err(|e| ApiError::bad_request("invalid_query", e.body_text()))?;
-    let list = valve_catalog::Catalog::builtin().search(&filter);
+    let list = state.user_catalog.catalog().search(&filter);
     serde_json::to_value(list)
         .map(Json)
         .map_err(ApiError::internal)
@@ -63,8 +66,12 @@ pub async fn valves(
 /// One catalogue valve: data-sheet facts with sources and the derived model.
 #[utoipa::path(get, path = "/catalog/valves/{id}", tag = "catalog",
     responses((status = 200, body = Object), (status = 404, body = ErrorBody)))]
-pub async fn valve(Path(id): Path<String>) -> Result<Json<Value>, ApiError> {
-    let detail = valve_catalog::Catalog::builtin()
+pub async fn valve(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Value>, ApiError> {
+    let cat = state.user_catalog.catalog();
+    let detail = cat
         .detail(&id)
         .ok_or_else(|| ApiError::not_found("valve"))?;
     serde_json::to_value(detail)
@@ -78,4 +85,55 @@ pub async fn cylinders() -> Result<Json<Value>, ApiError> {
     serde_json::to_value(valve_catalog::cylinder::series())
         .map(Json)
         .map_err(ApiError::internal)
+}
+
+/// The user's valves (full catalogue entries, re-importable with POST).
+#[utoipa::path(get, path = "/catalog/user-valves", tag = "catalog", responses((status = 200, body = Vec<Object>)))]
+pub async fn user_valves(State(state): State<AppState>) -> Json<Value> {
+    Json(state.user_catalog.export_json())
+}
+
+/// Add user valves from a data sheet: a JSON object or array (the flat
+/// data-sheet form of docs/catalog.md, or full entries as exported), or CSV
+/// with `Content-Type: text/csv`. All or nothing; errors name the field.
+#[utoipa::path(post, path = "/catalog/user-valves", tag = "catalog",
+    request_body(content = String, description = "JSON or CSV (docs/catalog.md, user valves)"),
+    responses((status = 201, body = Vec<String>, description = "ids added"),
+              (status = 422, body = ErrorBody)))]
+pub async fn add_user_valves(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: String,
+) -> Result<(StatusCode, Json<Vec<String>>), ApiError> {
+    let csv = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("text/csv"));
+    let cat = state.user_catalog.clone();
+    let ids = tokio::task::spawn_blocking(move || cat.import(&body, csv))
+        .await
+        .map_err(ApiError::internal)?
+        .map_err(|e| {
+            ApiError::unprocessable("invalid_valve", e.to_string()).field(e.field.clone())
+        })?;
+    Ok((StatusCode::CREATED, Json(ids)))
+}
+
+/// Remove one user valve (built-in entries cannot be removed).
+#[utoipa::path(delete, path = "/catalog/user-valves/{id}", tag = "catalog",
+    responses((status = 204), (status = 404, body = ErrorBody)))]
+pub async fn remove_user_valve(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    let cat = state.user_catalog.clone();
+    let found = tokio::task::spawn_blocking(move || cat.remove(&id))
+        .await
+        .map_err(ApiError::internal)?
+        .map_err(|e| ApiError::unprocessable("invalid_valve", e.to_string()))?;
+    if found {
+        Ok(StatusCode::NO_CONTENT)
+    } else {
+        Err(ApiError::not_found("user valve"))
+    }
 }

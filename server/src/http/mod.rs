@@ -102,6 +102,8 @@ fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(catalog::valves))
         .routes(routes!(catalog::valve))
         .routes(routes!(catalog::cylinders))
+        .routes(routes!(catalog::user_valves, catalog::add_user_valves))
+        .routes(routes!(catalog::remove_user_valve))
         .routes(routes!(stream::stream))
         .routes(routes!(simulate::simulate))
         .routes(routes!(axis::check))

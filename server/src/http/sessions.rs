@@ -323,7 +323,7 @@ async fn derived(state: &AppState, doc: &Value) -> Result<Value, ApiError> {
     let (st, d) = (state.clone(), doc.clone());
     let value = tokio::task::spawn_blocking(move || {
         let _permit = permit;
-        crate::engine::derived(&d, st.resolver.as_ref())
+        crate::engine::derived(&d, st.resolver.as_ref(), &st.user_catalog.catalog())
     })
     .await
     .map_err(ApiError::internal)?;

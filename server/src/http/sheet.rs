@@ -61,7 +61,12 @@ pub async fn sheet(
         .store
         .read_log(rec.id.clone(), 0, 10_000, None, LogOrder::OldestFirst)
         .await?;
-    let ctx = context(&rec, &log, &scenario.controller);
+    let ctx = context(
+        &rec,
+        &log,
+        &scenario.controller,
+        &state.user_catalog.catalog(),
+    );
     let verified = log
         .iter()
         .any(|e| e.kind == "verify" && e.param_set == rec.param_set);
@@ -169,12 +174,17 @@ fn respond(name: &str, format: Format, precision: Precision, text: String) -> Re
 
 /// Session name, id, the latest PI benchmark, the robustness check of the
 /// current controller and the commissioning log.
-fn context(rec: &SessionRecord, log: &[StoredEntry], current: &ControllerConfig) -> Context {
+fn context(
+    rec: &SessionRecord,
+    log: &[StoredEntry],
+    current: &ControllerConfig,
+    cat: &valve_catalog::Catalog,
+) -> Context {
     Context {
         axis_name: Some(rec.name.clone()),
         session_id: Some(rec.id.clone()),
         session_name: Some(rec.name.clone()),
-        valve: catalog_valve(&rec.scenario),
+        valve: catalog_valve(&rec.scenario, cat),
         benchmark: log
             .iter()
             .rev()
@@ -192,9 +202,9 @@ fn context(rec: &SessionRecord, log: &[StoredEntry], current: &ControllerConfig)
 }
 
 /// The catalogue entry of `axis.valve.catalog_id` with its sources, if any.
-fn catalog_valve(doc: &Value) -> Option<sheet::Component> {
+fn catalog_valve(doc: &Value, cat: &valve_catalog::Catalog) -> Option<sheet::Component> {
     let id = doc.pointer("/axis/valve/catalog_id")?.as_str()?;
-    let detail = serde_json::to_value(valve_catalog::Catalog::builtin().detail(id)?).ok()?;
+    let detail = serde_json::to_value(cat.detail(id)?).ok()?;
     let sources = detail
         .get("sources")
         .and_then(Value::as_array)
