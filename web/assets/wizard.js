@@ -677,7 +677,7 @@
     const m = Number($('[data-path="axis.load.mass_kg"][data-load="mass"]').value), deg = Number($("#incline-deg").value);
     const el = $("#gravity-note");
     el.textContent = $("#load-kind").value === "mass" && $("#gravity-mode").value === "incline" && m > 0 && isFinite(deg)
-      ? `Gravity along the axis: ${HT.fmt(m * 9.81 * Math.sin(deg * Math.PI / 180), 4)} N (opposes extension when positive).` : "";
+      ? `Gravity along the axis: ${HT.fmt(m * 9.80665 * Math.sin(deg * Math.PI / 180), 4)} N (opposes extension when positive).` : "";
   }
 
   function showSupplyKind() {
@@ -874,17 +874,20 @@
     $("#program-summary").textContent = `One pass: ${HT.fmt(p.total, 4)} s${reps}. The run starts at the program's start position and lasts the whole program (no separate duration to keep in step).`;
   }
 
-  let checkTimer = null;
+  let checkTimer = null, checkSeq = 0;
   function scheduleCheck() {
     clearTimeout(checkTimer);
-    checkTimer = setTimeout(runCheck, 350);
+    const seq = ++checkSeq;
+    checkTimer = setTimeout(() => runCheck(seq), 350);
   }
 
   /** As-you-type: local messages, then the server's validation and limits. */
-  async function runCheck() {
+  async function runCheck(seq) {
     const local = programMessages();
     let res = null;
     try { res = await HT.api.post("/scenario/check", collect()); } catch (e) { res = null; }
+    // A newer edit is pending: its check will show the messages.
+    if (seq !== checkSeq) return;
     lastCheck = res;
     const items = local.map((m) => ({ cls: "error", text: m }));
     if (res && !res.valid && res.error) items.push({ cls: "error", text: `${res.error.message} — ${res.error.field}` });
