@@ -289,10 +289,18 @@ fn every_series_has_pairs_or_says_why_not() {
     for s in valve_catalog::cylinder::series() {
         let notes = s.notes.join(" ");
         if s.pairs.is_empty() {
-            assert!(notes.contains("No bore/rod pairs on file"), "{}: {notes}", s.id);
+            assert!(
+                notes.contains("No bore/rod pairs on file"),
+                "{}: {notes}",
+                s.id
+            );
         } else {
             assert!(s.standard.contains("6020/2"), "{}", s.id);
-            let has = |b: f64, r: f64| s.pairs.iter().any(|p| p.bore_mm == b && p.rods_mm.contains(&r));
+            let has = |b: f64, r: f64| {
+                s.pairs
+                    .iter()
+                    .any(|p| p.bore_mm == b && p.rods_mm.contains(&r))
+            };
             assert!(has(100.0, 70.0) && has(25.0, 12.0), "{}", s.id);
         }
     }
