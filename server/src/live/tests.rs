@@ -173,6 +173,7 @@ async fn a_cycle_with_a_parameter_change_counts_for_no_set() {
         ki: 0.0,
         integral_window_m: 0.0,
         compensator: Default::default(),
+        adaptation: None,
     };
     h.send(Command::SetController {
         param_set: 7,
