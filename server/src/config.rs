@@ -27,6 +27,10 @@ pub struct Limits {
     /// Maximum simulated duration of one batch run, s.
     #[arg(long, env = "HYDROTUNE_MAX_SIM_DURATION_S", default_value_t = 600.0)]
     pub max_sim_duration_s: f64,
+    /// A log page ends before its entries' stored JSON passes this many
+    /// bytes (the response names the next page's cursor).
+    #[arg(long, env = "HYDROTUNE_MAX_LOG_PAGE_BYTES", default_value_t = 4 << 20)]
+    pub max_log_page_bytes: usize,
     /// Cost ceiling of one batch run: control periods simulated
     /// (sim.duration_s ÷ sim.control_period_s); ~1.3 µs of CPU each here.
     #[arg(long, env = "HYDROTUNE_MAX_SIM_STEPS", default_value_t = 2_000_000)]

@@ -29,10 +29,33 @@ window.HT = window.HT || {};
     return data;
   }
 
+  /**
+   * Every page of a paged list (the commissioning log): follows the
+   * `X-Hydrotune-Next-After` cursor, at most `maxPages` pages.
+   */
+  async function getAll(path, maxPages = 20) {
+    const out = [];
+    let after = null;
+    for (let page = 0; page < maxPages; page++) {
+      const sep = path.includes("?") ? "&" : "?";
+      const url = base + path + (after === null ? "" : `${sep}after=${after}`);
+      const res = await fetch(url, { credentials: "same-origin" });
+      const text = await res.text();
+      let data = null;
+      try { data = text ? JSON.parse(text) : null; } catch (_) { data = text; }
+      if (!res.ok) throw new ApiError(res.status, typeof data === "object" ? data : { message: text });
+      out.push(...data);
+      after = res.headers.get("x-hydrotune-next-after");
+      if (after === null) break;
+    }
+    return out;
+  }
+
   const base = "/api/v1";
   HT.ApiError = ApiError;
   HT.api = {
     get: (p) => request("GET", base + p),
+    getAll,
     post: (p, b) => request("POST", base + p, b === undefined ? {} : b),
     patch: (p, b) => request("PATCH", base + p, b),
     del: (p) => request("DELETE", base + p),

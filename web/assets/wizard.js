@@ -160,7 +160,7 @@
     controller(ps, c) { this.entry(ps).controller = c; }
     cycle(ps, m) { const e = this.entry(ps); e.cycles += 1; e.last = m; }
     async load() {
-      const log = await HT.api.get(`/sessions/${sid}/log?limit=1000`);
+      const log = await HT.api.getAll(`/sessions/${sid}/log?kind=created,controller,cycle_metrics,evaluation&limit=1000`);
       for (const e of log) {
         if (e.kind === "controller" || e.kind === "created") this.controller(e.param_set, e.data.controller);
         if (e.kind === "cycle_metrics" || e.kind === "evaluation") this.cycle(e.param_set, e.data.metrics);
@@ -489,7 +489,7 @@
 
   async function lastVerify() {
     try {
-      const log = await HT.api.get(`/sessions/${sid}/log?kind=verify&limit=1000`);
+      const log = await HT.api.get(`/sessions/${sid}/log?kind=verify&newest_first=true&limit=1`);
       return log.length ? log[log.length - 1].data : null;
     } catch (e) { return null; }
   }
@@ -550,7 +550,7 @@
   async function renderLog() {
     const tb = $("#log tbody");
     if (!tb) return;
-    const log = await HT.api.get(`/sessions/${sid}/log?limit=1000`);
+    const log = await HT.api.getAll(`/sessions/${sid}/log?limit=1000`);
     tb.innerHTML = log.filter((e) => e.kind !== "cycle_metrics").map((e) => `<tr><td>${e.seq}</td>
       <td>${esc(new Date(e.t_ms).toISOString().replace("T", " ").slice(0, 19))}</td>
       <td>${esc(logText(e))}</td></tr>`).join("");

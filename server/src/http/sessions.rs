@@ -4,7 +4,7 @@
 use axum::Json;
 use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
-use axum::response::IntoResponse;
+use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use utoipa::{IntoParams, ToSchema};
@@ -129,11 +129,26 @@ pub async fn create(
     Ok((StatusCode::CREATED, Json(view(&state, rec))))
 }
 
-/// List sessions.
-#[utoipa::path(get, path = "/sessions", tag = "sessions",
+/// Paging of the session list.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+pub struct ListQuery {
+    /// At most this many sessions (default 500, max 1000), oldest first.
+    pub limit: Option<i64>,
+    /// Skip this many (default 0).
+    pub offset: Option<i64>,
+}
+
+/// List sessions (summaries only: the stored scenarios are not read).
+#[utoipa::path(get, path = "/sessions", tag = "sessions", params(ListQuery),
     responses((status = 200, body = Vec<SessionSummary>)))]
-pub async fn list(State(state): State<AppState>) -> Result<Json<Vec<SessionSummary>>, ApiError> {
-    let all = state.store.list_sessions().await?;
+pub async fn list(
+    State(state): State<AppState>,
+    Query(q): Query<ListQuery>,
+) -> Result<Json<Vec<SessionSummary>>, ApiError> {
+    let limit = q.limit.unwrap_or(500).clamp(1, 1000);
+    let offset = q.offset.unwrap_or(0).max(0);
+    let all = state.store.list_sessions(limit, offset).await?;
     let out = all
         .into_iter()
         .map(|r| SessionSummary {
@@ -266,37 +281,74 @@ pub async fn step(
 #[derive(Debug, Deserialize, IntoParams)]
 #[serde(deny_unknown_fields)]
 pub struct LogQuery {
-    /// Only entries with `seq` greater than this.
+    /// Only entries with `seq` greater than this (the next page of an
+    /// oldest-first read: the `X-Hydrotune-Next-After` header).
     pub after: Option<i64>,
-    /// At most this many entries (default 1000, max 10000).
+    /// Only entries with `seq` less than this (the next page of a
+    /// newest-first read: the `X-Hydrotune-Next-Before` header).
+    pub before: Option<i64>,
+    /// At most this many entries (default 1000, max 10000); a page also
+    /// ends before its entries' JSON passes --max-log-page-bytes.
     pub limit: Option<i64>,
-    /// Only entries of this kind.
+    /// Only entries of these kinds (comma-separated, e.g. `controller,evaluation`).
     pub kind: Option<String>,
     /// `true`: the newest `limit` entries, newest first (default false:
     /// oldest first).
     pub newest_first: Option<bool>,
 }
 
-/// The append-only commissioning log.
+/// The append-only commissioning log, one page at a time: when more
+/// entries follow, the response carries `X-Hydrotune-Next-After` (oldest
+/// first) or `X-Hydrotune-Next-Before` (newest first) with the cursor.
 #[utoipa::path(get, path = "/sessions/{id}/log", tag = "sessions", params(LogQuery),
-    responses((status = 200, body = Vec<LogEntry>), (status = 404, body = ErrorBody)))]
+    responses((status = 200, body = Vec<LogEntry>,
+               headers(("x-hydrotune-next-after" = i64, description = "more entries: pass as `after`"),
+                       ("x-hydrotune-next-before" = i64, description = "more entries (newest_first): pass as `before`"))),
+              (status = 404, body = ErrorBody)))]
 pub async fn log(
     State(state): State<AppState>,
     Path(id): Path<String>,
     Query(q): Query<LogQuery>,
-) -> Result<Json<Vec<LogEntry>>, ApiError> {
+) -> Result<Response, ApiError> {
     sessions::get(&state, &id).await?;
     let limit = q.limit.unwrap_or(1000).clamp(1, 10_000);
-    let order = if q.newest_first.unwrap_or(false) {
+    let newest_first = q.newest_first.unwrap_or(false);
+    let order = if newest_first {
         LogOrder::NewestFirst
     } else {
         LogOrder::OldestFirst
     };
-    let entries = state
+    let kinds: Vec<String> = q
+        .kind
+        .as_deref()
+        .unwrap_or("")
+        .split(',')
+        .map(str::trim)
+        .filter(|k| !k.is_empty())
+        .take(32)
+        .map(str::to_string)
+        .collect();
+    let page = state
         .store
-        .read_log(id, q.after.unwrap_or(0), limit, q.kind, order)
+        .read_log_page(
+            id,
+            (q.after.unwrap_or(0), q.before),
+            limit,
+            kinds,
+            order,
+            state.config.limits.max_log_page_bytes,
+        )
         .await?;
-    Ok(Json(entries))
+    let mut resp = Json(page.entries).into_response();
+    if let Some(next) = page.next {
+        let name = if newest_first {
+            "x-hydrotune-next-before"
+        } else {
+            "x-hydrotune-next-after"
+        };
+        resp.headers_mut().insert(name, next.into());
+    }
+    Ok(resp)
 }
 
 /// Cached [`crate::engine::derived`], computed under the batch semaphore

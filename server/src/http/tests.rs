@@ -333,3 +333,89 @@ async fn shutdown_cancels_a_running_batch_run() {
     })
     .await;
 }
+
+#[tokio::test]
+async fn the_session_list_is_paged() {
+    let s = state();
+    let ids = [
+        new_session(&s).await,
+        new_session(&s).await,
+        new_session(&s).await,
+    ];
+    let get = |uri: &str| Request::get(uri).body(Body::empty()).unwrap();
+    let (st, page) = call(&s, get("/api/v1/sessions?limit=2")).await;
+    assert_eq!(st, StatusCode::OK);
+    let (_, rest) = call(&s, get("/api/v1/sessions?limit=2&offset=2")).await;
+    let listed: Vec<&str> = page
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(rest.as_array().unwrap())
+        .map(|v| v["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(listed.len(), 3);
+    for id in &ids {
+        assert!(listed.contains(&id.as_str()));
+    }
+}
+
+#[tokio::test]
+async fn the_log_is_paged_by_a_byte_budget_with_a_cursor_header() {
+    let mut config = ServerConfig::new(std::env::temp_dir());
+    config.limits.max_log_page_bytes = 60;
+    let (tx, rx) = tokio::sync::watch::channel(false);
+    std::mem::forget(tx);
+    let s = AppState::new(config, Store::open_in_memory().unwrap(), rx);
+    let id = new_session(&s).await;
+    for i in 0..5 {
+        let req = Request::patch(format!("/api/v1/sessions/{id}"))
+            .header("content-type", "application/json")
+            .body(Body::from(json!({"name": format!("name {i}")}).to_string()))
+            .unwrap();
+        assert_eq!(call(&s, req).await.0, StatusCode::OK);
+    }
+    let (mut after, mut seqs, mut pages) = (0i64, vec![], 0);
+    loop {
+        let req = Request::get(format!("/api/v1/sessions/{id}/log?after={after}"))
+            .body(Body::empty())
+            .unwrap();
+        let resp = app(s.clone()).oneshot(req).await.unwrap();
+        let next = resp
+            .headers()
+            .get("x-hydrotune-next-after")
+            .map(|v| v.to_str().unwrap().parse::<i64>().unwrap());
+        let bytes = axum::body::to_bytes(resp.into_body(), usize::MAX)
+            .await
+            .unwrap();
+        let page: Vec<Value> = serde_json::from_slice(&bytes).unwrap();
+        seqs.extend(page.iter().map(|e| e["seq"].as_i64().unwrap()));
+        pages += 1;
+        match next {
+            Some(n) => after = n,
+            None => break,
+        }
+    }
+    assert!(pages > 1, "six entries do not fit in 60 bytes");
+    assert_eq!(seqs, (1..=seqs.len() as i64).collect::<Vec<_>>());
+    assert_eq!(seqs.len(), 6, "created + 5 renames");
+    let (_, renames) = call(
+        &s,
+        Request::get(format!(
+            "/api/v1/sessions/{id}/log?kind=rename,created&limit=2&newest_first=true"
+        ))
+        .body(Body::empty())
+        .unwrap(),
+    )
+    .await;
+    let kinds: Vec<&str> = renames
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        kinds,
+        ["rename"],
+        "newest first, cut by the byte budget: {renames}"
+    );
+}

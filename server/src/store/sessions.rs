@@ -61,6 +61,14 @@ pub enum LogOrder {
     NewestFirst,
 }
 
+/// A page of the log and the cursor of the next one (`None`: no more).
+#[derive(Debug)]
+pub struct LogPage {
+    pub entries: Vec<LogEntry>,
+    /// Pass as `after` (oldest first) or `before` (newest first) for the next page.
+    pub next: Option<i64>,
+}
+
 /// One commissioning-log entry as stored.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct LogEntry {
@@ -80,6 +88,19 @@ pub struct LogEntry {
 
 const SESSION_COLS: &str =
     "id, name, scenario, param_set, wizard_step, speed, created_ms, updated_ms, revision";
+
+/// [`SESSION_COLS`] with an empty text in place of the scenario (list views).
+const SUMMARY_COLS: &str =
+    "id, name, '', param_set, wizard_step, speed, created_ms, updated_ms, revision";
+
+/// Retention of per-cycle rows (issue #17): a live run logs one
+/// `cycle_metrics` entry per pass of its program, forever; only the newest
+/// this many per session are kept (every other kind is kept in full).
+pub const MAX_CYCLE_ROWS_PER_SESSION: i64 = 2000;
+
+/// Compaction runs when a session's log reaches a multiple of this many
+/// entries (so it costs one indexed DELETE per 64 appends).
+const COMPACT_EVERY: i64 = 64;
 
 fn session_from_row(row: &Row<'_>) -> rusqlite::Result<(SessionRecord, String)> {
     let scenario_text: String = row.get(2)?;
@@ -154,8 +175,24 @@ pub fn append(
              VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
             params![rec.id, seq, t, e.kind, rec.param_set, e.data.to_string()],
         )?;
+        if e.kind == CYCLE_KIND && seq % COMPACT_EVERY == 0 {
+            compact_cycles(tx, &rec.id, MAX_CYCLE_ROWS_PER_SESSION)?;
+        }
     }
     Ok(())
+}
+
+const CYCLE_KIND: &str = "cycle_metrics";
+
+/// Drop all but the newest `keep` `cycle_metrics` rows of a session.
+pub fn compact_cycles(tx: &Transaction<'_>, id: &str, keep: i64) -> Result<usize, StoreError> {
+    let n = tx.execute(
+        "DELETE FROM log WHERE session_id = ?1 AND kind = ?2 AND seq <= (
+             SELECT seq FROM log WHERE session_id = ?1 AND kind = ?2
+             ORDER BY seq DESC LIMIT 1 OFFSET ?3)",
+        params![id, CYCLE_KIND, keep],
+    )?;
+    Ok(n)
 }
 
 /// How many log entries of `kind` were recorded under `param_set`.
@@ -220,12 +257,21 @@ impl Store {
         .await
     }
 
-    pub async fn list_sessions(&self) -> Result<Vec<SessionRecord>, StoreError> {
-        self.call(|conn| {
-            let sql = format!("SELECT {SESSION_COLS} FROM sessions ORDER BY created_ms, id");
+    /// One page of sessions, oldest first, *without* their scenario
+    /// documents (`scenario` is `null`): the list view never reads them, so
+    /// its cost does not grow with the size of the stored scenarios.
+    pub async fn list_sessions(
+        &self,
+        limit: i64,
+        offset: i64,
+    ) -> Result<Vec<SessionRecord>, StoreError> {
+        self.call(move |conn| {
+            let sql = format!(
+                "SELECT {SUMMARY_COLS} FROM sessions ORDER BY created_ms, id LIMIT ?1 OFFSET ?2"
+            );
             let mut stmt = conn.prepare(&sql)?;
-            let rows = stmt.query_map([], session_from_row)?;
-            rows.map(|r| finish(r?)).collect()
+            let rows = stmt.query_map(params![limit, offset], session_from_row)?;
+            rows.map(|r| Ok(r?.0)).collect()
         })
         .await
     }
@@ -307,6 +353,57 @@ impl Store {
         });
     }
 
+    /// Like [`Store::read_log`] for kinds in `kinds` (all when empty), but
+    /// stops once the entries' stored JSON exceeds `max_bytes` (at least
+    /// one entry is returned) and says where the next page starts: memory
+    /// per request is bounded whatever the stored entries weigh.
+    pub async fn read_log_page(
+        &self,
+        id: String,
+        (after, before): (i64, Option<i64>),
+        limit: i64,
+        kinds: Vec<String>,
+        order: LogOrder,
+        max_bytes: usize,
+    ) -> Result<LogPage, StoreError> {
+        self.call(move |conn| {
+            let kinds_json = serde_json::to_string(&kinds)?;
+            let sql = format!(
+                "SELECT seq, t_ms, kind, param_set, data FROM log
+                 WHERE session_id = ?1 AND seq > ?2 AND (?5 IS NULL OR seq < ?5)
+                   AND (?3 = '[]' OR kind IN (SELECT value FROM json_each(?3)))
+                 ORDER BY seq {} LIMIT ?4",
+                match order {
+                    LogOrder::OldestFirst => "ASC",
+                    LogOrder::NewestFirst => "DESC",
+                }
+            );
+            let mut stmt = conn.prepare(&sql)?;
+            let mut rows = stmt.query(params![id, after, kinds_json, limit + 1, before])?;
+            let (mut entries, mut bytes, mut next) = (Vec::new(), 0usize, None);
+            while let Some(r) = rows.next()? {
+                let data: String = r.get(4)?;
+                let seq: i64 = r.get(0)?;
+                let full = entries.len() as i64 >= limit
+                    || (!entries.is_empty() && bytes + data.len() > max_bytes);
+                if full {
+                    next = entries.last().map(|e: &LogEntry| e.seq);
+                    break;
+                }
+                bytes += data.len();
+                entries.push(LogEntry {
+                    seq,
+                    t_ms: r.get(1)?,
+                    kind: r.get(2)?,
+                    param_set: r.get(3)?,
+                    data: serde_json::from_str(&data)?,
+                });
+            }
+            Ok(LogPage { entries, next })
+        })
+        .await
+    }
+
     /// Log entries with `seq > after`, at most `limit`: the oldest first,
     /// or with `order` [`LogOrder::NewestFirst`] the newest (e.g. the latest
     /// robustness check without reading every earlier one).
@@ -366,6 +463,98 @@ mod tests {
             updated_ms: 1,
             revision: 1,
         }
+    }
+
+    #[tokio::test]
+    async fn per_cycle_rows_are_compacted_and_other_kinds_kept() {
+        let store = Store::open_in_memory().unwrap();
+        let first = NewLogEntry::param_change("created", json!({}));
+        store.create_session(record("a"), first, 10).await.unwrap();
+        let total = MAX_CYCLE_ROWS_PER_SESSION + 3 * COMPACT_EVERY;
+        for batch in 0..total / 100 + 1 {
+            let entries = (0..100)
+                .map(|i| NewLogEntry::new("cycle_metrics", json!({"cycle": batch * 100 + i})))
+                .collect();
+            store.append_log("a".into(), 1, entries).await.unwrap();
+        }
+        let page = store
+            .read_log_page(
+                "a".into(),
+                (0, None),
+                10_000,
+                vec![],
+                LogOrder::OldestFirst,
+                usize::MAX,
+            )
+            .await
+            .unwrap();
+        let cycles = page
+            .entries
+            .iter()
+            .filter(|e| e.kind == "cycle_metrics")
+            .count() as i64;
+        assert!(
+            (MAX_CYCLE_ROWS_PER_SESSION..MAX_CYCLE_ROWS_PER_SESSION + COMPACT_EVERY)
+                .contains(&cycles),
+            "{cycles} cycle rows kept"
+        );
+        assert_eq!(
+            page.entries[0].kind, "created",
+            "other kinds are never compacted"
+        );
+        let last = page.entries.last().unwrap();
+        assert_eq!(
+            last.data["cycle"],
+            json!((total / 100) * 100 + 99),
+            "the newest are kept"
+        );
+    }
+
+    #[tokio::test]
+    async fn a_log_page_stops_at_its_byte_budget_and_names_the_next() {
+        let store = Store::open_in_memory().unwrap();
+        let first = NewLogEntry::param_change("created", json!({}));
+        store.create_session(record("a"), first, 10).await.unwrap();
+        let big = "x".repeat(1000);
+        let entries = (0..10)
+            .map(|i| NewLogEntry::new("scenario", json!({"i": i, "pad": big})))
+            .collect();
+        store.append_log("a".into(), 1, entries).await.unwrap();
+        let (mut seen, mut after, mut pages) = (vec![], 0, 0);
+        loop {
+            let p = store
+                .read_log_page(
+                    "a".into(),
+                    (after, None),
+                    100,
+                    vec![],
+                    LogOrder::OldestFirst,
+                    2500,
+                )
+                .await
+                .unwrap();
+            assert!(p.entries.len() <= 3, "a page holds ≤ 2500 bytes of entries");
+            seen.extend(p.entries.iter().map(|e| e.seq));
+            pages += 1;
+            match p.next {
+                Some(n) => after = n,
+                None => break,
+            }
+        }
+        assert_eq!(seen, (1..=11).collect::<Vec<i64>>());
+        assert!(pages >= 4, "{pages} pages");
+        let only = store
+            .read_log_page(
+                "a".into(),
+                (0, None),
+                100,
+                vec!["created".into()],
+                LogOrder::OldestFirst,
+                10,
+            )
+            .await
+            .unwrap();
+        assert_eq!((only.entries.len(), only.next), (1, None));
     }
 
     #[tokio::test]
