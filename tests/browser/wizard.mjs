@@ -87,6 +87,29 @@ async function runSweep(points, symbol) {
   await page.evaluate(() => { delete document.body.dataset.sweep; });
 }
 
+/**
+ * Issue #15 (adapt): the verify step's robustness verdict, the per-case
+ * table (every plant of both controllers, sortable, with its perturbations)
+ * and the Monte Carlo histogram. Runs after the robustness check of `run`.
+ */
+async function checkRobustnessDetail() {
+  const verdict = await text("#robustness-verdict");
+  check("the robustness verdict names each controller and its thresholds", /M-STA \+ AGC: (acceptable on every plant|not acceptable on \d+ plant)/.test(verdict) && /saturated/.test(verdict), verdict);
+  await page.click("#robustness-cases-box summary");
+  const rows = await page.locator("#robustness-cases tbody tr").count();
+  // 14 corners + 4 Monte Carlo plants per controller, two controllers.
+  check("the per-case table lists every plant of both controllers", rows === 2 * (14 + 4), `${rows} rows`);
+  const body = (await text("#robustness-cases tbody")).replace(/\s+/g, " ");
+  check("each case shows its perturbations and verdict", /K_vA [+−]15 %/.test(body) && /acceptable/.test(body), body.slice(0, 300));
+  await page.click("#robustness-cases th:nth-child(4)");
+  await page.click("#robustness-cases th:nth-child(4)");
+  const first = await page.locator("#robustness-cases tbody tr:first-child td:nth-child(4)").getAttribute("data-v");
+  const all = await page.locator("#robustness-cases tbody td:nth-child(4)").evaluateAll((tds) => tds.map((td) => Number(td.dataset.v)).filter((v) => isFinite(v) && v > 0));
+  check("sorting by max error puts the worst plant first", all.length > 0 && Number(first) === Math.max(...all), `${first} vs ${Math.max(...all)}`);
+  const bins = await page.locator("#plot-robustness-mc").getAttribute("data-bins");
+  check("the Monte Carlo distribution is drawn", bins === "12" && (await page.locator("#plot-robustness-mc .u-over").count()) === 1, `bins ${bins}`);
+}
+
 async function next(expectStep) {
   await page.click("#next-step");
   await page.waitForURL(new RegExp(`/wizard/[^/]+/${expectStep}$`), { timeout: 30000 });
@@ -274,6 +297,7 @@ async function run() {
   check("the check is of the current parameters", await page.locator("#robustness-stale").isHidden());
   const spread = await text("#robustness-spread");
   check("the spread of the worst plant against nominal is stated", /M-STA \+ AGC [0-9.]+× the nominal max error, PI benchmark [0-9.]+×/.test(spread), spread);
+  await checkRobustnessDetail();
   await shot("07-verify");
 
   // ---- export ----

@@ -24,6 +24,13 @@ window.HT = window.HT || {};
       s.paths = () => null;
       s.points = { show: true, size: 11, width: 2, stroke, fill: "#fff" };
     }
+    if (st.bars) {
+      // Histogram bars; `bars` is uPlot's alignment (-1 left, 0 centre, 1 right)
+      // so two series side by side do not hide each other.
+      s.paths = uPlot.paths.bars({ size: [0.45, 60], align: st.bars });
+      s.fill = stroke;
+      s.width = 0;
+    }
     return s;
   }
 

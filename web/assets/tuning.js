@@ -204,11 +204,87 @@
       row("Unstable or limit-cycling", (c) => ((c.unstable_cases || []).length ? esc(c.unstable_cases.join(", ")) : "none"), ""),
     ].join("");
     $("#robustness-spread").textContent = spread(cs);
+    $("#robustness-verdict").innerHTML = verdictText(cs, report.options || {});
+    renderCases(cs);
+    renderDistribution(cs);
     const o = report.options || {}, g = o.ranges || {};
     $("#robustness-note").textContent = `${note ? note + " " : ""}Corners and ${o.samples} seeded Monte Carlo plants (seed ${o.seed}): supply ±${HT.fmt(g.supply_pressure * 100, 3)} %, mass ±${HT.fmt(g.mass * 100, 3)} %, bulk modulus ±${HT.fmt(g.bulk_modulus * 100, 3)} %, air ×/÷${HT.fmt(g.air_factor, 3)}, friction ±${HT.fmt(g.friction * 100, 3)} %, true K_vA vs data sheet ±${HT.fmt(g.valve_gain * 100, 3)} %, sensor noise.`;
     const stale = current && report.controller && !sameTuning(report.controller, current);
     $("#robustness-stale").hidden = !stale;
     document.body.dataset.robustness = "shown";
+  }
+
+  /** The verdict (issue #15): which plants break which threshold. */
+  function verdictText(cs, o) {
+    const t = o.thresholds || {};
+    const limits = `more than ${HT.fmt((t.max_saturation_share || 0) * 100, 3)} % of the time saturated, chattering above ${HT.fmt(t.chatter_factor, 3)}× (or +${HT.fmt(t.chatter_allowance_per_s, 3)}/s over) the nominal plant's, a limit cycle or a failed run`
+      + (t.max_error_factor > 0 ? `, or a max error above ${HT.fmt(t.max_error_factor, 3)}× nominal` : "");
+    const parts = cs.map((c) => {
+      const bad = c.not_acceptable || [];
+      const name = esc(LABELS[c.label] || c.label);
+      return bad.length
+        ? `<span class="warning">${name}: not acceptable on ${bad.length} plant${bad.length > 1 ? "s" : ""} (${esc(bad.slice(0, 6).join(", "))}${bad.length > 6 ? ", …" : ""})</span>`
+        : `${name}: acceptable on every plant`;
+    });
+    return parts.join("; ") + `. <span class="muted">Not acceptable: ${limits}.</span>`;
+  }
+
+  /** "supply +15 %, mass −50 %, …" for the multipliers that differ from 1. */
+  function perturbations(k) {
+    const pct = (v) => `${v > 1 ? "+" : "−"}${HT.fmt(Math.abs(v - 1) * 100, 2)} %`;
+    const f = [["supply", k.supply_pressure], ["mass", k.mass], ["bulk modulus", k.bulk_modulus], ["friction", k.friction], ["K_vA", k.valve_gain]]
+      .filter(([, v]) => v != null && Math.abs(v - 1) > 1e-9).map(([n, v]) => `${n} ${pct(v)}`);
+    if (k.air_fraction != null && Math.abs(k.air_fraction - 1) > 1e-9) f.push(`air ×${HT.fmt(k.air_fraction, 2)}`);
+    if (k.noise_seed != null) f.push("noise");
+    return f.length ? f.join(", ") : "none";
+  }
+
+  /** The per-case table of both controllers, sortable by any column. */
+  function renderCases(cs) {
+    const rows = [];
+    for (const c of cs) {
+      for (const k of (c.corners || []).concat(c.monte_carlo || [])) {
+        const o = k.outcome || {}, ok = o.status === "ok", v = k.verdict || { acceptable: ok };
+        const num = (x, scale) => (ok && x != null ? x * scale : null);
+        rows.push([LABELS[c.label] || c.label, k.case.name, perturbations(k.case),
+          num(o.max_error_m, 1e3), num(o.rms_error_m, 1e3), num(o.saturation_share, 100), num(o.chattering_index_per_s, 1),
+          ok ? (v.acceptable ? "acceptable" : "not acceptable: " + (v.reasons || []).join("; ")) : "failed: " + (o.message || ""), v.acceptable]);
+      }
+    }
+    const table = $("#robustness-cases");
+    const draw = () => {
+      table.querySelector("tbody").innerHTML = rows.map((r) => `<tr class="${r[8] ? "" : "rejected"}">${r.slice(0, 8).map((x, i) =>
+        (i >= 3 && i <= 6 ? `<td class="num" data-v="${x == null ? "" : x}">${x == null ? "–" : HT.fmt(x, 3)}</td>` : `<td>${esc(x)}</td>`)).join("")}</tr>`).join("");
+    };
+    table.querySelectorAll("th").forEach((th, i) => {
+      th.onclick = () => {
+        const dir = th.dataset.dir === "asc" ? -1 : 1;
+        table.querySelectorAll("th").forEach((h) => delete h.dataset.dir);
+        th.dataset.dir = dir > 0 ? "asc" : "desc";
+        const key = (r) => (th.dataset.sort === "num" ? (r[i] == null ? Infinity : r[i]) : String(r[i]));
+        rows.sort((a, b) => (key(a) < key(b) ? -dir : key(a) > key(b) ? dir : 0));
+        draw();
+      };
+    });
+    draw();
+    table.dataset.rows = String(rows.length);
+  }
+
+  /** Histogram of the Monte Carlo max errors (log-spaced bins, both controllers). */
+  function renderDistribution(cs) {
+    const el = $("#plot-robustness-mc");
+    const per = cs.map((c) => (c.monte_carlo || []).filter((k) => k.outcome && k.outcome.status === "ok").map((k) => k.outcome.max_error_m * 1e3));
+    const all = per.flat().filter((v) => v > 0);
+    if (!all.length) { el.innerHTML = ""; el.dataset.bins = "0"; return; }
+    const lo = Math.min(...all) * 0.999, hi = Math.max(...all) * 1.001, n = 12;
+    const edges = Array.from({ length: n + 1 }, (_, i) => lo * Math.pow(hi / lo || 1.0001, i / n));
+    const x = edges.slice(0, n).map((e, i) => Math.sqrt(e * edges[i + 1]));
+    const counts = per.map((vals) => x.map((_, i) => vals.filter((v) => v >= edges[i] && (v < edges[i + 1] || i === n - 1)).length));
+    const colors = [HT.COLORS.act, HT.COLORS.pi];
+    HT.staticPlot(el, "Monte Carlo plants: max error distribution [count per bin]", x,
+      cs.map((c, k) => [LABELS[c.label] || c.label, counts[k], colors[k % 2], { bars: k % 2 ? 1 : -1 }]),
+      { logX: true, xLabel: "max error [mm]", sync: "robustness" });
+    el.dataset.bins = String(n);
   }
 
   /** "Worst plant: 31× the nominal max error (PI benchmark: 4.2×)." */
