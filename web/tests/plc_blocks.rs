@@ -303,6 +303,7 @@ fn synthetic_sheet(table: &[(f64, f64)], tuning: sheet::MstaTuning) -> Sheet {
         tuning,
         sensors: sheet::SensorScaling::default(),
         metrics: sheet::Metrics::default(),
+        single_precision: None,
         program: sheet::Program {
             description: "synthetic".into(),
             reference: Value::Null,
@@ -741,6 +742,12 @@ fn identifiers_are_not_reserved_and_text_is_ascii() {
         let text = sheet::to_structured_text_with(&sheet, o);
         assert!(text.is_ascii());
     }
+    // The REAL export states what binary32 does to this axis in the twin.
+    let sp = sheet.single_precision.as_ref().expect("binary32 run");
+    let real = sheet::to_structured_text_with(&sheet, REAL);
+    let claim = format!("RMS error\n   {:.5} mm", sp.rms_error_m * 1e3);
+    assert!(real.contains(&claim), "{}", &real[..600]);
+    assert!((sp.rms_error_m / sheet.metrics.rms_error_m - 1.0).abs() < 0.01);
     // The check itself catches the old export's local `EN`.
     let mut b = sheet::st::msta::block(&sheet, Precision::Lreal);
     if let Some((_, temps)) = b
@@ -861,4 +868,36 @@ fn plcopen_xml_validates_against_the_tc6_schema_and_a_mutation_does_not() {
         let err = xmllint(&xsd, &bad).expect_err(what);
         println!("xmllint on {what}: {}", err.lines().next().unwrap_or(""));
     }
+}
+
+#[test]
+fn plcopen_blocks_compile_and_match_sim_core() {
+    let Some(m) = Matiec::find() else { return };
+    let s = scenario("axis2_tc1", None);
+    let run = record(&s);
+    let sheet = pi_sheet("axis2_tc1", &s, &run);
+    let st = plc::st_from_plcopen(&sheet::to_plcopen_xml(&sheet, LREAL)).expect("parses");
+    assert_eq!(st.matches("END_FUNCTION_BLOCK").count(), 3);
+    let q = s.plant.sensors.position_resolution_m;
+    // The PI from the XML on its own run.
+    let out = build(&m, &st, &pi_spec(), LREAL).run(&trace_rows(&run, q, pi_row));
+    let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+    let (worst_pi, _) = worst_difference(&column(&out, 0), &recorded);
+    // The M-STA from the XML on an M-STA run.
+    let ms = scenario("axis2_tc1_msta", None);
+    let mrun = record(&ms);
+    let mst = plc::st_from_plcopen(&sheet::to_plcopen_xml(&sheet_of(&ms, &mrun, None), LREAL))
+        .expect("parses");
+    let out = build(&m, &mst, &msta_spec(), LREAL).run(&trace_rows(&mrun, q, msta_row));
+    let recorded: Vec<f64> = mrun.trace.iter().map(|x| x.u).collect();
+    let (worst_msta, _) = worst_difference(&column(&out, 0), &recorded);
+    println!(
+        "PLCopen LREAL: PI {} samples worst |du| = {worst_pi:e}; M-STA {} samples worst |du| = {worst_msta:e}",
+        run.trace.len(),
+        mrun.trace.len()
+    );
+    assert!(worst_pi == 0.0 && worst_msta == 0.0);
+    // REAL from the XML compiles too.
+    let real = plc::st_from_plcopen(&sheet::to_plcopen_xml(&sheet, REAL)).expect("parses");
+    m.compile(&real).expect("REAL PLCopen bodies compile");
 }

@@ -305,6 +305,20 @@ fn with_benchmark(s: &Sheet) -> Vec<Row> {
             }
         }
     }
+    if let Some(m) = &s.single_precision {
+        rows.push(row(
+            "RMS position error, M-STA in REAL (32-bit PLC)",
+            "",
+            sig(m.rms_error_m * 1e3),
+            "mm",
+        ));
+        rows.push(row(
+            "Maximum position error, M-STA in REAL (32-bit PLC)",
+            "",
+            sig(m.max_error_m * 1e3),
+            "mm",
+        ));
+    }
     rows
 }
 

@@ -65,6 +65,7 @@ pub fn sheet_input(
         model,
         tuning,
         metrics: metrics_from(metrics)?,
+        single_precision: single_precision_metrics(scenario),
         program: program(doc),
         benchmark: ctx.benchmark,
         robustness: ctx.robustness,
@@ -139,6 +140,20 @@ fn drive_model(s: &Scenario) -> DriveModel {
         g_min_fraction: DEFAULT_G_MIN_FRACTION,
         p_s_floor_pa: DEFAULT_P_S_FLOOR_PA,
     }
+}
+
+/// The program run again with the M-STA in binary32 (sim-core's model of
+/// the `REAL` export, `control::single`): what a 32-bit PLC would achieve.
+pub fn single_precision_metrics(s: &Scenario) -> Option<Metrics> {
+    let drive = sim_core::control::DriveModel::from_plant(&s.plant);
+    let ctrl =
+        sim_core::control::single::build(&s.controller, &drive, s.sim.control_period_s).ok()??;
+    let options = sim_core::RunOptions {
+        trace_every: 1,
+        max_samples: 0,
+    };
+    let run = sim_core::run_with_controller(s, ctrl, &options).ok()?;
+    metrics_from(&serde_json::to_value(&run.metrics).ok()?).ok()
 }
 
 /// Standard ranges of industrial pressure transmitters, Pa (100 … 600 bar).

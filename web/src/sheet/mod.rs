@@ -260,6 +260,9 @@ pub struct SheetInput {
     pub tuning: MstaTuning,
     pub sensors: SensorScaling,
     pub metrics: Metrics,
+    /// The same program with the exported blocks in `REAL` (binary32
+    /// arithmetic) in the twin; `None` if that run failed.
+    pub single_precision: Option<Metrics>,
     pub program: Program,
     pub benchmark: Option<Benchmark>,
     /// The robustness check of these very parameters, if one was run.
@@ -302,6 +305,11 @@ pub struct Sheet {
     #[serde(default)]
     pub sensors: SensorScaling,
     pub metrics: Metrics,
+    /// The metrics of the same program with the controller computed in
+    /// binary32, as the `REAL` export does on a 32-bit PLC (absent in older
+    /// sheets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub single_precision: Option<Metrics>,
     pub program: Program,
     #[serde(default)]
     pub benchmark: Option<Benchmark>,
@@ -344,6 +352,7 @@ impl Sheet {
             derived,
             sensors: input.sensors,
             metrics: input.metrics,
+            single_precision: input.single_precision,
             program: input.program,
             benchmark: input.benchmark,
             robustness: input.robustness,

@@ -252,18 +252,24 @@ pub fn file_header(s: &Sheet, o: ExportOptions) -> String {
         s.metrics.rms_error_m * 1e3,
         s.metrics.max_error_m * 1e3
     );
-    let _ = write!(
-        t,
-        "   Floating-point type {}{}",
-        o.precision.type_name(),
-        match o.precision {
-            Precision::Lreal => " (IEEE 754 binary64, as sim-core computes).",
-            Precision::Real => concat!(
-                " (IEEE 754 binary32): see docs/sheet.md for what single\n",
-                "   precision does to the closed loop (measured in the twin)."
-            ),
+    match o.precision {
+        Precision::Lreal => {
+            t.push_str("   Floating-point type LREAL (IEEE 754 binary64, as sim-core computes).")
         }
-    );
+        Precision::Real => {
+            t.push_str("   Floating-point type REAL (IEEE 754 binary32), for 32-bit PLCs.");
+            if let Some(m) = &s.single_precision {
+                let _ = write!(
+                    t,
+                    "\n   The twin with the M-STA in REAL on the same program: RMS error\n   {:.5} mm, max error {:.5} mm (LREAL: {:.5} mm, {:.5} mm).",
+                    m.rms_error_m * 1e3,
+                    m.max_error_m * 1e3,
+                    s.metrics.rms_error_m * 1e3,
+                    s.metrics.max_error_m * 1e3
+                );
+            }
+        }
+    }
     t
 }
 

@@ -31,6 +31,7 @@ pub(crate) fn sample_input() -> SheetInput {
             sources: vec!["Schmidt 2013, Table A.2".into()],
         },
         sensors: SensorScaling::default(),
+        single_precision: None,
         model: DriveModel {
             k_va_hat: 100.0 / 60_000.0 / (5.0e5f64).sqrt(),
             sigma: 0.5,

@@ -369,3 +369,97 @@ pub fn worst_difference(a: &[f64], b: &[f64]) -> (f64, usize) {
         .map(|(i, (x, y))| ((x - y).abs(), i))
         .fold((0.0, 0), |acc, d| if d.0 > acc.0 { d } else { acc })
 }
+
+/// Structured Text rebuilt from a PLCopen TC6 XML project, as an IDE's
+/// import does: per `pou` a FUNCTION_BLOCK with its variable lists
+/// (`constant="true"` → `VAR CONSTANT`), types, initial values and the ST
+/// body. Documentation elements are left out (the compiler judges code).
+pub fn st_from_plcopen(xml: &str) -> Result<String, String> {
+    let doc = roxmltree::Document::parse(xml).map_err(|e| e.to_string())?;
+    let mut out = String::new();
+    for pou in doc.descendants().filter(|n| n.has_tag_name("pou")) {
+        let name = pou.attribute("name").ok_or("pou without name")?;
+        if pou.attribute("pouType") != Some("functionBlock") {
+            return Err(format!("{name}: not a function block"));
+        }
+        let _ = writeln!(out, "FUNCTION_BLOCK {name}");
+        let interface = child(pou, "interface").ok_or("pou without interface")?;
+        for list in interface.children().filter(|n| n.is_element()) {
+            let keyword = match (list.tag_name().name(), list.attribute("constant")) {
+                ("inputVars", _) => "VAR_INPUT",
+                ("outputVars", _) => "VAR_OUTPUT",
+                ("tempVars", _) => "VAR_TEMP",
+                ("localVars", Some("true")) => "VAR CONSTANT",
+                ("localVars", _) => "VAR",
+                (other, _) => return Err(format!("{name}: unexpected {other}")),
+            };
+            let _ = writeln!(out, "{keyword}");
+            for v in list.children().filter(|n| n.has_tag_name("variable")) {
+                let vname = v.attribute("name").ok_or("variable without name")?;
+                let ty = type_text(child(v, "type").ok_or("variable without type")?)?;
+                match child(v, "initialValue") {
+                    Some(init) => {
+                        let _ = writeln!(out, "    {vname} : {ty} := {};", value_text(init)?);
+                    }
+                    None => {
+                        let _ = writeln!(out, "    {vname} : {ty};");
+                    }
+                }
+            }
+            out.push_str("END_VAR\n");
+        }
+        let body = child(pou, "body")
+            .and_then(|b| child(b, "ST"))
+            .ok_or(format!("{name}: no ST body"))?;
+        let text: String = body
+            .descendants()
+            .filter(|n| n.is_text())
+            .filter_map(|n| n.text())
+            .collect();
+        out.push_str(&text);
+        out.push_str("\nEND_FUNCTION_BLOCK\n\n");
+    }
+    Ok(out)
+}
+
+fn child<'a, 'i>(n: roxmltree::Node<'a, 'i>, tag: &str) -> Option<roxmltree::Node<'a, 'i>> {
+    n.children().find(|c| c.has_tag_name(tag))
+}
+
+fn type_text(t: roxmltree::Node) -> Result<String, String> {
+    let inner = t.children().find(|n| n.is_element()).ok_or("empty type")?;
+    match inner.tag_name().name() {
+        "array" => {
+            let d = child(inner, "dimension").ok_or("array without dimension")?;
+            let base = type_text(child(inner, "baseType").ok_or("array without base type")?)?;
+            Ok(format!(
+                "ARRAY[{}..{}] OF {base}",
+                d.attribute("lower").unwrap_or("?"),
+                d.attribute("upper").unwrap_or("?")
+            ))
+        }
+        elementary => Ok(elementary.to_string()),
+    }
+}
+
+fn value_text(init: roxmltree::Node) -> Result<String, String> {
+    let v = init
+        .children()
+        .find(|n| n.is_element())
+        .ok_or("empty value")?;
+    match v.tag_name().name() {
+        "simpleValue" => Ok(v
+            .attribute("value")
+            .ok_or("simpleValue without value")?
+            .to_string()),
+        "arrayValue" => {
+            let items: Result<Vec<String>, String> = v
+                .children()
+                .filter(|n| n.has_tag_name("value"))
+                .map(value_text)
+                .collect();
+            Ok(format!("[{}]", items?.join(", ")))
+        }
+        other => Err(format!("unsupported value {other}")),
+    }
+}
