@@ -746,7 +746,11 @@ fn identifiers_are_not_reserved_and_text_is_ascii() {
     let sp = sheet.single_precision.as_ref().expect("binary32 run");
     let real = sheet::to_structured_text_with(&sheet, REAL);
     let claim = format!("RMS error\n   {:.5} mm", sp.rms_error_m * 1e3);
-    assert!(real.contains(&claim), "{}", &real[..600]);
+    assert!(
+        real.contains(&claim) && !real.contains("LREAL"),
+        "{}",
+        &real[..600]
+    );
     assert!((sp.rms_error_m / sheet.metrics.rms_error_m - 1.0).abs() < 0.01);
     // The check itself catches the old export's local `EN`.
     let mut b = sheet::st::msta::block(&sheet, Precision::Lreal);

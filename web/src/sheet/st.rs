@@ -261,7 +261,7 @@ pub fn file_header(s: &Sheet, o: ExportOptions) -> String {
             if let Some(m) = &s.single_precision {
                 let _ = write!(
                     t,
-                    "\n   The twin with the M-STA in REAL on the same program: RMS error\n   {:.5} mm, max error {:.5} mm (LREAL: {:.5} mm, {:.5} mm).",
+                    "\n   The twin with the M-STA in REAL on the same program: RMS error\n   {:.5} mm, max error {:.5} mm (binary64: {:.5} mm, {:.5} mm).",
                     m.rms_error_m * 1e3,
                     m.max_error_m * 1e3,
                     s.metrics.rms_error_m * 1e3,
