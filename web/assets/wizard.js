@@ -615,7 +615,7 @@
     const rob = sheet.robustness;
     const m = rob && (rob.controllers || []).find((c) => c.label === "msta");
     rows.push(["Robustness check", m
-      ? `worst max error ${HT.fmt(m.worst_max_error_m * 1e3, 3)} mm (${esc(m.worst_max_case)}) over ${m.cases} plants; ${m.unstable_cases.length ? "unstable in " + esc(m.unstable_cases.join(", ")) : "no instability"}`
+      ? `worst max error ${HT.fmt(m.worst_max_error_m * 1e3, 3)} mm (${esc(m.worst_max_case)}) over ${m.cases} plants; ${m.unstable_cases.length ? "unstable in " + esc(m.unstable_cases.join(", ")) + "; " : ""}${(m.not_acceptable || []).length ? "not acceptable (saturation, chattering or stability beyond the thresholds) in " + esc(m.not_acceptable.join(", ")) : "every plant acceptable"}`
       : "not run for these parameters (verify step)"]);
     return rows;
   }
