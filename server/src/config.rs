@@ -57,6 +57,9 @@ pub struct Limits {
     /// oldest first; session jobs' results stay in the session log).
     #[arg(long, env = "HYDROTUNE_MAX_JOBS", default_value_t = 64)]
     pub max_jobs: usize,
+    /// WebSocket viewers per session at most (429 beyond).
+    #[arg(long, env = "HYDROTUNE_MAX_VIEWERS", default_value_t = 16)]
+    pub max_viewers: usize,
     /// Open TCP connections at most (further ones are closed at once;
     /// upgraded WebSockets are bounded by --max-viewers instead).
     #[arg(long, env = "HYDROTUNE_MAX_CONNECTIONS", default_value_t = 256)]

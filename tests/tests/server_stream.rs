@@ -275,3 +275,35 @@ async fn a_slow_viewer_gets_gap_markers_and_server_memory_stays_bounded() {
     let f = next_of(&mut fast, "frame").await;
     assert!(f["seq"].as_u64().unwrap() > 0);
 }
+
+#[tokio::test]
+async fn viewers_per_session_are_bounded_and_big_frames_refused() {
+    use futures_util::SinkExt;
+    use tokio_tungstenite::tungstenite::Message;
+    let s = Server::start(&["--max-viewers", "2"]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    let mut a = connect(&s, &id).await;
+    let mut b = connect(&s, &id).await;
+    next_of(&mut a, "hello").await;
+    next_of(&mut b, "hello").await;
+    let url = s.ws_url(&format!("/api/v1/sessions/{id}/stream"));
+    match tokio_tungstenite::connect_async(url).await {
+        Err(tokio_tungstenite::tungstenite::Error::Http(resp)) => assert_eq!(resp.status(), 429),
+        other => panic!("a third viewer must get 429, got {:?}", other.map(|_| ())),
+    }
+    // A 1 MiB message (in one frame) is over the 64 KiB frame limit: the
+    // server ends the socket instead of buffering it.
+    a.send(Message::Text("x".repeat(1 << 20).into()))
+        .await
+        .unwrap();
+    let ended = tokio::time::timeout(std::time::Duration::from_secs(10), async {
+        loop {
+            match a.next().await {
+                None | Some(Err(_)) | Some(Ok(Message::Close(_))) => return true,
+                Some(Ok(_)) => {}
+            }
+        }
+    })
+    .await;
+    assert_eq!(ended, Ok(true), "an oversized frame ends the socket");
+}

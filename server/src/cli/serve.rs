@@ -144,6 +144,9 @@ fn check_limits(l: &Limits) -> Result<(), CliError> {
     if l.stream_buffer == 0 {
         return bad("stream-buffer", "at least 1");
     }
+    if l.max_viewers == 0 {
+        return bad("max-viewers", "at least 1");
+    }
     if l.max_connections == 0 {
         return bad("max-connections", "at least 1");
     }

@@ -17,23 +17,38 @@ use crate::live::{LiveHandle, ServerMsg, ViewerGuard};
 use crate::sessions::{self, Source};
 use crate::state::AppState;
 
-/// Largest message a viewer may send, bytes.
+/// Largest message a viewer may send, bytes; also the largest frame, so a
+/// 16 MiB frame header is refused before its payload is buffered.
 const MAX_CLIENT_MESSAGE: usize = 64 * 1024;
+
+/// Socket buffers per viewer (tungstenite's 128 KiB defaults made ~132 KiB
+/// a viewer; frames are a few KiB, commands smaller).
+const READ_BUFFER: usize = 16 * 1024;
+const WRITE_BUFFER: usize = 16 * 1024;
 
 /// Open the live stream (starts the live simulation if idle).
 #[utoipa::path(get, path = "/sessions/{id}/stream", tag = "live",
     description = "WebSocket upgrade. Message schema in docs/api.md.",
     responses((status = 101, description = "switching to WebSocket"),
               (status = 404, body = super::error::ErrorBody),
-              (status = 429, body = super::error::ErrorBody, description = "--max-live reached")))]
+              (status = 429, body = super::error::ErrorBody, description = "--max-live or --max-viewers reached")))]
 pub async fn stream(
     ws: WebSocketUpgrade,
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
     let handle = sessions::ensure_live(&state, &id).await?;
+    let max = state.config.limits.max_viewers;
+    if handle.viewers() >= max {
+        return Err(ApiError::too_busy(format!(
+            "this session already has {max} viewers (--max-viewers)"
+        )));
+    }
     Ok(ws
         .max_message_size(MAX_CLIENT_MESSAGE)
+        .max_frame_size(MAX_CLIENT_MESSAGE)
+        .read_buffer_size(READ_BUFFER)
+        .write_buffer_size(WRITE_BUFFER)
         .on_upgrade(move |socket| on_socket(state, id, handle, socket)))
 }
 

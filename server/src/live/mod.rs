@@ -110,6 +110,11 @@ impl LiveHandle {
         self.telemetry.subscribe()
     }
 
+    /// Viewers attached now.
+    pub fn viewers(&self) -> usize {
+        self.viewers.load(Ordering::Relaxed)
+    }
+
     pub fn viewer(&self) -> ViewerGuard {
         self.viewers.fetch_add(1, Ordering::Relaxed);
         ViewerGuard(self.viewers.clone())
