@@ -320,6 +320,268 @@ async function run() {
   await sheetPage.close();
 }
 
+// ---------------------------------------------------------------------------
+// Issue #11 (engineer "ownaxis"): a commissioning engineer's own axis, not a
+// preset — the vertical press (bore 100 mm, rod 70 mm, stroke 400 mm,
+// 1500 kg lifted vertically, 200 bar), a valve entered from its data sheet,
+// a catalogue cylinder, an own program — from a fresh session to the
+// exported sheet, everything entered in the form, with the undersized-valve
+// (too fast a program) warning and its resolution.
+const field = (path) => page.locator(`[data-path="${path}"]:not([disabled])`).first();
+const segInput = (i, what) => page.locator(`#program-table tbody tr[data-seg="${i}"] [data-s="${what}"]`);
+
+/** Wait for the next as-you-type check and return the program messages. */
+async function programCheck(action) {
+  const before = await page.evaluate(() => document.body.dataset.programCheck || "");
+  await action();
+  await page.waitForFunction((b) => (document.body.dataset.programCheck || "") !== b, before, { timeout: 15000 });
+  return text("#program-messages");
+}
+
+async function setSegment(i, kind, to, value) {
+  await segInput(i, "kind").selectOption(kind);
+  if (to != null) { await segInput(i, "to").fill(String(to)); await segInput(i, "to").dispatchEvent("change"); }
+  await segInput(i, "value").fill(String(value));
+  await segInput(i, "value").dispatchEvent("change");
+}
+
+/**
+ * Regressions of issue #11 on the program: a program set over the API is
+ * what the setup page shows (it used to show "TC1"), and switching the
+ * program from TC3 to TC1 leaves no stale start position or duration.
+ */
+async function programRegressions() {
+  const doc = (await api("GET", "/presets/axis3_tc3")).body;
+  doc.reference = { kind: "segments", start_m: 0.3, repeat: 2, segments: [
+    { type: "quintic", to_m: 0.6, duration_s: 3 }, { type: "dwell", duration_s: 1 },
+    { type: "quintic", to_m: 0.3, max_velocity_m_s: 0.2 }, { type: "dwell", duration_s: 1 }] };
+  const created = await api("POST", "/sessions", { name: "API program", scenario: doc });
+  await page.goto(`${base}/wizard/${created.body.id}/setup`);
+  await ready();
+  const rows = await page.locator("#program-table tbody tr").count();
+  check("a program set over the API is shown in the editor (not TC1)",
+    rows === 4 && (await page.inputValue("#program-start")) === "300" && (await page.inputValue("#program-repeat")) === "2" && (await segInput(2, "value").inputValue()) === "200",
+    `${rows} rows, start ${await page.inputValue("#program-start")} mm`);
+  await page.selectOption("#program-preset", "tc3");
+  await page.waitForFunction(() => document.querySelector("#program-start").value === "200", null, { timeout: 10000 });
+  await page.selectOption("#program-preset", "tc1");
+  await page.waitForFunction(() => document.querySelector("#program-start").value === "100", null, { timeout: 10000 });
+  await page.click("#save-setup");
+  await page.waitForFunction(() => document.querySelector("#save-status").textContent.includes("Saved"), null, { timeout: 10000 });
+  const s = (await api("GET", `/sessions/${created.body.id}`)).body.scenario;
+  check("TC3 → TC1 keeps no stale start position or duration", s.reference.start_m === 0.1 && !("initial_position_m" in s.sim) && !("duration_s" in s.sim),
+    JSON.stringify(s.sim));
+  await api("DELETE", `/sessions/${created.body.id}`);
+}
+
+async function runOwnAxis() {
+  await programRegressions();
+  await page.goto(base + "/");
+  await page.fill("#new-name", "Press 100/70 (own axis)");
+  await page.click("#create-session");
+  await page.waitForURL(/\/wizard\/[^/]+\/setup$/, { timeout: 30000 });
+  await ready();
+  const id = await sessionId();
+  check("fresh session opens the axis setup", (await page.evaluate(() => document.body.dataset.ready)) === "true");
+
+  // ---- valve from its data sheet into the user catalogue ----
+  await page.click("#user-valve summary");
+  await page.fill("#uv-manufacturer", "Example Hydraulics");
+  await page.fill("#uv-type", "PV-10-40");
+  await page.selectOption("#uv-class", "pilot_proportional");
+  await page.fill("#uv-flow", "40");
+  await page.fill("#uv-dp", "10");
+  await page.selectOption("#uv-basis", "total_valve");
+  await page.selectOption("#uv-spool", "1");
+  await page.fill("#uv-overlap", "0");
+  await page.fill("#uv-bw", "45");
+  await page.selectOption("#uv-bw-kind", "phase_90_hz");
+  await page.fill("#uv-slew", "2000");
+  await page.fill("#uv-delay", "12");
+  await page.fill("#uv-pmax", "315");
+  await page.click("#uv-save");
+  await page.waitForFunction(() => /Added|error/.test(document.querySelector("#uv-status").textContent), null, { timeout: 15000 });
+  const uvStatus = await text("#uv-status");
+  check("a valve entered from its data sheet is added to the user catalogue and selected", uvStatus.startsWith("Added user-") && (await text("#valve-selected")).includes("PV-10-40"), uvStatus);
+  await page.fill("#valve-search", "PV-10-40");
+  check("the user valve is listed with a 'user' mark", (await page.locator("#valve-list .badge").count()) === 1, await text("#valve-list"));
+  await page.fill("#valve-search", "");
+
+  // ---- cylinder from the catalogue, at first a 160 bar series ----
+  await page.waitForFunction(() => document.querySelector("#cyl-series").options.length > 1, null, { timeout: 10000 });
+  await page.selectOption("#cyl-series", "rexroth-cdt3");
+  await page.selectOption("#cyl-pair", "100/70");
+  check("the ISO 6020/2 pair Ø100/Ø70 fills the areas", Math.abs(Number(await field("axis.cylinder.area_a_m2").inputValue()) - 78.5398) < 1e-3 && Math.abs(Number(await field("axis.cylinder.area_b_m2").inputValue()) - 40.0553) < 1e-3,
+    `${await field("axis.cylinder.area_a_m2").inputValue()} / ${await field("axis.cylinder.area_b_m2").inputValue()} cm²`);
+  await field("axis.cylinder.stroke_m").fill("400");
+  await field("axis.cylinder.dead_volume_a_m3").fill("0.4");
+  await field("axis.cylinder.dead_volume_b_m3").fill("0.6");
+
+  // ---- load: 1500 kg on a vertical axis (incline 90°) ----
+  await page.selectOption("#load-kind", "mass");
+  await page.selectOption("#gravity-mode", "incline");
+  await field("axis.load.mass_kg").fill("1500");
+  await page.fill("#incline-deg", "90");
+  await page.locator("#incline-deg").dispatchEvent("input");
+  check("gravity along the axis follows from mass and incline", (await text("#gravity-note")).includes("14710"), await text("#gravity-note"));
+
+  // ---- supply and hardware ----
+  await page.selectOption("#supply-kind", "constant");
+  await field("axis.supply.pressure_pa").fill("200");
+  await field("axis.friction.viscous_ns_m").fill("5000");
+  await field("axis.friction.coulomb_n").fill("800");
+  await field("axis.friction.stribeck_n").fill("200");
+  await page.fill("#control-period", "1");
+  await field("axis.sensors.position_resolution_m").fill("1");
+
+  // ---- own program: too fast for this valve at first ----
+  while (await page.locator("#program-table tbody tr").count() > 0) await page.locator("[data-seg-remove]").first().click();
+  await page.fill("#program-start", "20");
+  await page.locator("#program-start").dispatchEvent("change");
+  await page.click("#add-dwell");
+  await page.click("#add-move");
+  await page.click("#add-dwell");
+  await page.click("#add-move");
+  await page.click("#add-dwell");
+  await setSegment(1, "move_time", 380, 0.6);
+  let msgs = await programCheck(() => setSegment(3, "move_time", 20, 0.6));
+  await shot("01-setup-too-fast");
+  check("the too-fast program is flagged as you type, in mm/s, with the way out",
+    /cannot be followed/.test(msgs) && /asks \d+ mm\/s/.test(msgs) && /l\/min at 5 bar per edge/.test(msgs) && /longer/.test(msgs), msgs.replace(/\s+/g, " ").slice(0, 400));
+  check("the supply above the 160 bar series rating is warned about", /200 bar exceeds the cylinder's 160 bar rating/.test(msgs), msgs.replace(/\s+/g, " ").slice(-300));
+  const preview = await page.evaluate(() => document.querySelectorAll("#plot-program-x .u-over, #plot-program-v .u-over").length);
+  check("the program preview plots position and velocity", preview === 2, `${preview} plots`);
+
+  // A stroke violation speaks mm, not metres or float noise.
+  msgs = await programCheck(async () => { await segInput(1, "to").fill("450"); await segInput(1, "to").dispatchEvent("change"); });
+  check("a target beyond the stroke is named in mm", /Segment 2: target 450 mm is outside the stroke 0 … 400 mm/.test(msgs) && !/e-1|e0/.test(msgs), msgs.split("\n")[0]);
+  await programCheck(async () => { await segInput(1, "to").fill("380"); await segInput(1, "to").dispatchEvent("change"); });
+
+  await page.click("#save-setup");
+  await page.waitForFunction(() => /Saved|Not saved/.test(document.querySelector("#save-status").textContent), null, { timeout: 10000 });
+  check("the axis with the too-fast program saves (nothing is lost)", (await text("#save-status")).includes("Saved"), await text("#save-status"));
+  const sweepRefused = await api("POST", `/sessions/${id}/tuning/jobs`, { job: "sweep", step: "gamma_bar" });
+  check("the tuning assist refuses a program the valve cannot follow", sweepRefused.status === 409 && sweepRefused.body.code === "program_unfollowable", JSON.stringify(sweepRefused.body).slice(0, 200));
+
+  // ---- step 1 blocks Next with the explanation ----
+  await next("step1");
+  check("step 1 shows the blocking warning with the way out", !(await page.locator("#blocker").isHidden()) && /Way out/.test(await text("#blocker")), (await text("#blocker")).slice(0, 200));
+  const chatter = await text("#chatter");
+  check("step 1 states the chattering of a switching law from (4.29)/(4.30)", /\d mm amplitude from the slew limit/.test(chatter) && /4\.30/.test(chatter), chatter.slice(0, 200));
+  await page.click("#next-step");
+  await page.waitForFunction(() => !document.querySelector("#page-error").hidden, null, { timeout: 15000 });
+  check("Next is refused while the program cannot be followed", page.url().endsWith("/step1") && /cannot be followed/.test(await text("#page-error")), (await text("#page-error")).slice(0, 160));
+  await shot("02-step1-blocked");
+
+  // ---- resolution: moves at a speed limit the valve can deliver; a 250 bar series ----
+  await page.click("#prev-step");
+  await page.waitForURL(/\/setup$/, { timeout: 15000 });
+  await ready();
+  check("the own program is shown again after the round trip (not TC1)", (await page.locator("#program-table tbody tr").count()) === 5 && (await segInput(1, "to").inputValue()) === "380",
+    `${await page.locator("#program-table tbody tr").count()} rows`);
+  await setSegment(1, "move_speed", null, 150);
+  msgs = await programCheck(() => setSegment(3, "move_speed", null, 150));
+  check("at 150 mm/s the program fits the valve", !/cannot be followed/.test(msgs) && /extending: peak 150 mm\/s/.test(msgs), msgs.replace(/\s+/g, " ").slice(0, 300));
+  // 200 bar needs a 250 bar series: the Rexroth CDH1 has no pairs on file, keep Ø100/Ø70.
+  await page.selectOption("#cyl-series", "rexroth-cdh1");
+  check("a series without bore/rod pairs says so", (await text("#cyl-series-note")).includes("No bore/rod pairs"), await text("#cyl-series-note"));
+  msgs = await programCheck(async () => { await page.fill("#cyl-bore", "100"); await page.fill("#cyl-rod", "70"); await page.locator("#cyl-bore").dispatchEvent("input"); });
+  check("with the 250 bar series the rating warning is gone", !/rating/.test(msgs), msgs.replace(/\s+/g, " ").slice(-200));
+  await shot("03-setup-resolved");
+  // Next saves the form first (as a user would leave the page). A pointer
+  // click here was lost in headless chromium after the many re-rendered
+  // preview charts (not reproduced in isolation); the element's own click
+  // runs the same handler.
+  await page.evaluate(() => document.querySelector("#next-step").click());
+  await page.waitForURL(/\/step1$/, { timeout: 30000 });
+  await ready();
+  const stored = (await api("GET", `/sessions/${id}`)).body.scenario;
+  check("the stored scenario is the form's own axis",
+    stored.reference.kind === "segments" && stored.reference.segments[1].max_velocity_m_s === 0.15 && stored.axis.load.incline_deg === 90
+      && stored.axis.valve.catalog_id.startsWith("user-") && !("duration_s" in (stored.sim || {})) && !("initial_position_m" in (stored.sim || {})),
+    JSON.stringify({ ref: stored.reference.segments[1], load: stored.axis.load, valve: stored.axis.valve, sim: stored.sim }));
+
+  // ---- step 1 → 2 ----
+  check("the blocking warning is gone", await page.locator("#blocker").isHidden());
+  await shot("04-step1");
+  await next("step2");
+  await page.selectOption("#speed", "10");
+  await runSweep(25, "γ̄");
+  const gammaRec = Number(await page.getAttribute("#accept-recommendation", "data-value"));
+  await applyAndWaitCycle("#accept-recommendation");
+  await shot("05-step2");
+
+  // ---- step 3 ----
+  await next("step3");
+  await waitCycleOfCurrentSet();
+  await runSweep(9, "δ_isw");
+  let windowRec = Number(await page.getAttribute("#accept-recommendation", "data-value"));
+  if (windowRec > 0 && !(await page.locator("#accept-recommendation").isDisabled())) {
+    await applyAndWaitCycle("#accept-recommendation");
+  } else {
+    await page.fill("#window-mm", "0.2");
+    await applyAndWaitCycle("#apply-window");
+    windowRec = 0.2e-3;
+  }
+  await shot("06-step3");
+
+  // ---- step 4 ----
+  await next("step4");
+  await runSweep(16, "δ");
+  const deltaRec = Number(await page.getAttribute("#accept-recommendation", "data-value"));
+  const cur = (await api("GET", `/sessions/${id}`)).body.scenario.controller;
+  if (Math.abs(cur.delta - deltaRec) > 1e-12) await applyAndWaitCycle("#accept-recommendation");
+  else await waitCycleOfCurrentSet();
+  await shot("07-step4");
+
+  // ---- a tab back to step 2 is review only; the controller stays ----
+  const before = (await api("GET", `/sessions/${id}`)).body;
+  await page.click('nav.steps a[data-step="step2"]');
+  await page.waitForURL(/\/step2$/, { timeout: 15000 });
+  await ready();
+  const after = (await api("GET", `/sessions/${id}`)).body;
+  check("a tab back to step 2 shows it for review and changes nothing",
+    !(await page.locator("#review-banner").isHidden()) && after.param_set === before.param_set && after.wizard_step === "step4" && (await page.locator("#gamma-bar").isDisabled()),
+    (await text("#review-banner")).slice(0, 200));
+  await shot("08-step2-review");
+  await page.click('nav.steps a[data-step="step4"]');
+  await page.waitForURL(/\/step4$/, { timeout: 15000 });
+  await ready();
+
+  // ---- verify ----
+  await next("verify");
+  await page.click("#run-verify");
+  await page.waitForFunction(() => document.querySelectorAll("#verify-table tbody tr").length >= 2 || !document.querySelector("#page-error").hidden, null, { timeout: 180000 });
+  const vt = (await text("#verify-table tbody")).replace(/\s+/g, " ");
+  check("verify compares the press's M-STA with the PI benchmark", /RMS error/.test(vt), vt);
+  await shot("09-verify");
+
+  // ---- export ----
+  await next("export");
+  await page.waitForFunction(() => document.querySelector("#st-preview").textContent.includes("FUNCTION_BLOCK"), null, { timeout: 60000 });
+  check("the verified export carries no NOT VERIFIED mark", await page.locator("#export-unverified").isHidden());
+  const [dl] = await Promise.all([page.waitForEvent("download"), page.click("#dl-json")]);
+  const sheet = JSON.parse(readFileSync(await dl.path(), "utf8"));
+  check("the press's JSON sheet has the tuned values", sheet.tuning.gamma_bar > 0 && sheet.tuning.delta > 1 && sheet.tuning.integral_window_m > 0 && !sheet.verification,
+    JSON.stringify(sheet.tuning));
+  await shot("10-export");
+  const verify = (await api("GET", `/sessions/${id}/log?kind=verify&limit=1000`)).body.pop().data;
+  const mm = (v) => (v * 1e3).toFixed(3);
+  console.log(`PRESS: recommended γ̄ ${gammaRec}, δ_isw ${mm(windowRec)} mm, δ ${deltaRec}; exported ${JSON.stringify(sheet.tuning)}; `
+    + `M-STA RMS ${mm(verify.controller.metrics.rms_error_m)} mm max ${mm(verify.controller.metrics.max_error_m)} mm sat ${(100 * verify.controller.metrics.saturation_share).toFixed(2)} %; `
+    + `PI RMS ${mm(verify.pi_benchmark.metrics.rms_error_m)} mm max ${mm(verify.pi_benchmark.metrics.max_error_m)} mm; PI ${JSON.stringify(verify.pi_benchmark.config)}`);
+
+  // ---- parameters changed after verify: the export says so ----
+  const c = Object.assign({}, (await api("GET", `/sessions/${id}`)).body.scenario.controller, { gamma_bar: sheet.tuning.gamma_bar * 1.5 });
+  await api("PATCH", `/sessions/${id}`, { controller: c });
+  await page.reload();
+  await ready();
+  await page.waitForFunction(() => !document.querySelector("#export-unverified").hidden, null, { timeout: 60000 });
+  const csv = await (await page.request.get(base + `/api/v1/sessions/${id}/sheet?format=csv`)).text();
+  check("after a change the export is marked NOT VERIFIED (page and files)", /NOT VERIFIED/.test(await text("#export-unverified")) && /\nverification\.verified,false,\n$/.test(csv), (await text("#export-unverified")).slice(0, 120));
+  await shot("11-export-unverified");
+}
+
 function checkExport(fmt, content, name) {
   if (fmt === "json") {
     let j = null;
@@ -344,13 +606,16 @@ function checkExport(fmt, content, name) {
 }
 
 try {
-  await run();
+  if (preset === "press") await runOwnAxis(); else await run();
 } catch (e) {
   check("wizard run completed", false, e.stack || String(e));
   await shot("99-failure").catch(() => {});
 } finally {
   check("no JavaScript errors in the console", consoleErrors.length === 0, consoleErrors.slice(0, 5).join(" | "));
-  const unexpected = failedRequests.filter((r) => !/^422 \/api\/v1\/sessions\/[^/]+$/.test(r));
+  // Provoked on purpose: the bad input (422), and in the own-axis walk the
+  // refused sweep and Next of a too-fast program (409).
+  const unexpected = failedRequests.filter((r) => !/^422 \/api\/v1\/sessions\/[^/]+$/.test(r)
+    && !(preset === "press" && /^409 \/api\/v1\/sessions\/[^/]+\/(tuning\/jobs|wizard\/next)$/.test(r)));
   check("no failed requests except the provoked 422", unexpected.length === 0, failedRequests.join(" | "));
   await browser.close();
 }

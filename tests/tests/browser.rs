@@ -10,9 +10,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Presets the wizard is walked through, each in a fresh session: the
-/// seed's axis 2 (boom, TC1) and axis 3 (horizontal, TC3).
-const PRESETS: [&str; 2] = ["axis2", "axis3"];
+/// Walks, each in a fresh session: the seed's axis 2 (boom, TC1) and
+/// axis 3 (horizontal, TC3), and (issue #11) "press": an own axis entered
+/// entirely in the form (user valve, catalogue cylinder, own program,
+/// vertical load), including the too-fast-program warning and its fix.
+const PRESETS: [&str; 3] = ["axis2", "axis3", "press"];
 
 /// The whole walk through the wizard must finish within this.
 const TIMEOUT: Duration = Duration::from_secs(420);

@@ -816,10 +816,13 @@
     scheduleCheck();
   }
 
+  /** A number as typed: up to 6 significant digits, no trailing zeros. */
+  const plain = (v) => (isFinite(v) ? String(Number(Number(v).toPrecision(6))) : String(v));
+
   /** Local checks in the form's units (mm, mm/s, s); the server checks capacity. */
   function programMessages() {
     const out = [], stroke = strokeMm(), x0 = program.start_m * 1e3;
-    if (!isFinite(x0) || x0 < 0 || x0 > stroke) out.push(`Start position ${HT.fmt(x0, 4)} mm is outside the stroke 0 … ${HT.fmt(stroke, 4)} mm.`);
+    if (!isFinite(x0) || x0 < 0 || x0 > stroke) out.push(`Start position ${plain(x0)} mm is outside the stroke 0 … ${plain(stroke)} mm.`);
     if (!program.segments.length) out.push("The program needs at least one segment.");
     if (!(Number.isInteger(program.repeat) && program.repeat >= 1)) out.push("Repeat count must be a whole number ≥ 1.");
     const dur = programDurations();
@@ -828,14 +831,14 @@
       if (s.type === "quintic") {
         const to = s.to_m * 1e3;
         if (!isFinite(to)) out.push(`${n}: enter the target position in mm.`);
-        else if (to < 0 || to > stroke) out.push(`${n}: target ${HT.fmt(to, 4)} mm is outside the stroke 0 … ${HT.fmt(stroke, 4)} mm.`);
+        else if (to < 0 || to > stroke) out.push(`${n}: target ${plain(to)} mm is outside the stroke 0 … ${plain(stroke)} mm.`);
         if (s.max_velocity_m_s != null && !(s.max_velocity_m_s > 0)) out.push(`${n}: the speed limit must be > 0 mm/s.`);
         else if (s.max_velocity_m_s != null && Math.abs(s.to_m - endPosition(i)) < 1e-9) out.push(`${n}: a move at a speed limit needs a distance (use a dwell to hold).`);
       }
       if (!(dur[i] > 0 && dur[i] <= 3600)) out.push(`${n}: the time must be in (0, 3600] s.`);
     });
     const end = endPosition(program.segments.length);
-    if (program.repeat > 1 && Math.abs(end - program.start_m) > 1e-9) out.push(`A repeated program must end where it starts (${HT.fmt(x0, 4)} mm); it ends at ${HT.fmt(end * 1e3, 4)} mm.`);
+    if (program.repeat > 1 && Math.abs(end - program.start_m) > 1e-9) out.push(`A repeated program must end where it starts (${plain(x0)} mm); it ends at ${plain(end * 1e3)} mm.`);
     return out;
   }
 
