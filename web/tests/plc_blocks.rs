@@ -720,7 +720,25 @@ fn scale_block_turns_raw_signals_into_the_sensor_values() {
     )
     .run(&rows[..n]);
     let (wr, _) = worst_difference(&column(&real, 0), &x_sensor);
-    println!("SCALE REAL: worst |dx| vs the sensor model = {wr:e} m");
+    // The binary32 reference: the block's formulas on f32 values.
+    let f32_of = |r: &Vec<f64>| -> [f64; 2] {
+        let x = 0.0f32 + (r[0] as i64 as f32) * (q as f32);
+        let p = ((r[1] as f32) - 4.0f32) / 16.0f32 * (c.pressure_range_pa as f32);
+        [x as f64, p as f64]
+    };
+    let reference: Vec<[f64; 2]> = rows[..n].iter().map(f32_of).collect();
+    let (wr32, _) = worst_difference(
+        &column(&real, 0),
+        &reference.iter().map(|v| v[0]).collect::<Vec<_>>(),
+    );
+    let (wp32, _) = worst_difference(
+        &column(&real, 1),
+        &reference.iter().map(|v| v[1]).collect::<Vec<_>>(),
+    );
+    println!(
+        "SCALE REAL: {n} samples; worst |dx| vs the binary32 reference = {wr32:e} m, |dP_A| = {wp32:e} Pa; vs the f64 sensor model {wr:e} m"
+    );
+    assert!(wr32 == 0.0 && wp32 == 0.0);
     assert!(wr < 1e-6, "{wr:e}");
 }
 
