@@ -202,7 +202,7 @@ fn gain_at_rest(sc: &Scenario, p_l0: f64) -> (f64, f64) {
     let agc = GainCompensator::new(&drive, sim_core::control::Compensator::Agc);
     let p_s = supply_pa(&sc.plant);
     let mu = drive.mu;
-    // Any (P_A, P_B) with P_A − μ·P_B = P_L0: P_B = P_S/2 as at the start (SPEC §7).
+    // Ĝ depends on P_L only, so any (P_A, P_B) with P_A − μ·P_B = P_L0 will do.
     let p_b = p_s / 2.0;
     let m = Measurement {
         p_a_pa: p_l0 + mu * p_b,

@@ -61,33 +61,69 @@ fn steady_velocity_matches_the_orifice_equation() {
     }
 }
 
-#[test]
-fn closed_valve_holds_the_static_balance_under_gravity() {
-    // Default initial pressures: P_B = P_S/2, P_A from P_A·A_A − P_B·A_B = F_g.
-    let f_g = 20_000.0;
+/// SPEC §7's default start, transcribed independently: the operating point
+/// (2.72) for P_L0 = F_g/A_A, clamped to [P_T, P_S].
+fn spec_7_initial_pressures(f_g: f64) -> (f64, f64) {
+    let p = presets::axis3();
+    let (a_a, mu, sigma) = (p.cylinder.area_a_m2, p.cylinder.mu(), p.valve.sigma);
+    let (p_s, p_t) = (
+        p.supply.nominal_pressure_pa(),
+        p.supply.tank_pressure_pa(),
+    );
+    let p_l0 = f_g / a_a;
+    let den = sigma.powi(2) + mu.powi(3);
+    let p_a = (mu.powi(3) * p_s + sigma.powi(2) * p_l0 + mu * sigma.powi(2) * p_t) / den;
+    let p_b = (mu.powi(2) * p_s - mu.powi(2) * p_l0 + sigma.powi(2) * p_t) / den;
+    (p_a.clamp(p_t, p_s), p_b.clamp(p_t, p_s))
+}
+
+fn closed_valve_axis(f_g: f64, edit: impl FnOnce(&mut Value)) -> Vec<Sample> {
     let d = doc("axis3_tc3", |d| {
         d["axis"]["load"] = json!({"kind": "mass", "mass_kg": 500.0, "gravity_force_n": f_g});
         d["axis"]["leakage"] = json!({});
         d["controller"] = json!({"kind": "open_loop", "command": [[0.0, 0.0]]});
+        edit(d);
     });
-    let tr = samples(d, 2000);
+    samples(d, 2000)
+}
+
+#[test]
+fn closed_valve_starts_at_the_2_72_operating_point_and_stays_at_rest() {
     let p = presets::axis3();
-    let (a_a, a_b, p_s) = (
-        p.cylinder.area_a_m2,
-        p.cylinder.area_b_m2,
-        p.supply.nominal_pressure_pa(),
-    );
-    assert_eq!(tr[0].p_b_pa, 0.5 * p_s);
-    for s in [&tr[0], &tr[1999]] {
-        let imbalance = s.p_a_pa * a_a - s.p_b_pa * a_b - f_g;
+    let (a_a, a_b) = (p.cylinder.area_a_m2, p.cylinder.area_b_m2);
+    for f_g in [20_000.0, 0.0, -12_000.0] {
+        let tr = closed_valve_axis(f_g, |_| {});
+        let (p_a, p_b) = spec_7_initial_pressures(f_g);
         assert!(
-            imbalance.abs() < 1e-6 * f_g,
-            "imbalance {imbalance} N at {}",
-            s.t_s
+            (tr[0].p_a_pa - p_a).abs() < 1e-6 && (tr[0].p_b_pa - p_b).abs() < 1e-6,
+            "F_g {f_g}: start {} / {} Pa, (2.72) {p_a} / {p_b} Pa",
+            tr[0].p_a_pa,
+            tr[0].p_b_pa
         );
-        assert!(s.v_m_s.abs() < 1e-9, "v {}", s.v_m_s);
+        for s in [&tr[0], &tr[1999]] {
+            let imbalance = s.p_a_pa * a_a - s.p_b_pa * a_b - f_g;
+            assert!(
+                imbalance.abs() < 1e-6 * f_g.abs().max(1.0),
+                "F_g {f_g}: imbalance {imbalance} N at {}",
+                s.t_s
+            );
+            assert!(s.v_m_s.abs() < 1e-9, "v {}", s.v_m_s);
+        }
+        assert!((tr[1999].x_m - tr[0].x_m).abs() < 1e-9);
     }
-    assert!((tr[1999].x_m - tr[0].x_m).abs() < 1e-9);
+}
+
+#[test]
+fn one_given_initial_pressure_sets_the_other_by_the_force_balance() {
+    let p = presets::axis3();
+    let (a_a, a_b) = (p.cylinder.area_a_m2, p.cylinder.area_b_m2);
+    let f_g = 20_000.0;
+    let tr = closed_valve_axis(f_g, |d| d["sim"]["initial_pressure_b_pa"] = json!(3.0e6));
+    assert_eq!(tr[0].p_b_pa, 3.0e6);
+    assert!((tr[0].p_a_pa * a_a - 3.0e6 * a_b - f_g).abs() < 1e-6 * f_g);
+    let tr = closed_valve_axis(f_g, |d| d["sim"]["initial_pressure_a_pa"] = json!(9.0e6));
+    assert_eq!(tr[0].p_a_pa, 9.0e6);
+    assert!((9.0e6 * a_a - tr[0].p_b_pa * a_b - f_g).abs() < 1e-6 * f_g);
 }
 
 #[test]

@@ -73,6 +73,18 @@ pub struct Initial {
     pub p_b_pa: Option<f64>,
 }
 
+/// Chamber pressures (P_A, P_B) of the operating point (2.72) for the load
+/// pressure `p_l0` = P_A − μ·P_B: P_A = (μ³P_S + σ²P_L0 + μσ²P_T)/(σ² + μ³),
+/// P_B = (μ²P_S − μ²P_L0 + σ²P_T)/(σ² + μ³) (SPEC §7), unclamped.
+pub fn operating_point_2_72(sigma: f64, mu: f64, p_s: f64, p_t: f64, p_l0: f64) -> (f64, f64) {
+    let (s2, mu2, mu3) = (sigma * sigma, mu * mu, mu * mu * mu);
+    let den = s2 + mu3;
+    (
+        (mu3 * p_s + s2 * p_l0 + mu * s2 * p_t) / den,
+        (mu2 * p_s - mu2 * p_l0 + s2 * p_t) / den,
+    )
+}
+
 /// The plant with its state.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -131,12 +143,8 @@ impl Plant {
 
     fn initial_state(&self, init: Initial) -> [f64; N] {
         let p_s = self.p_s_nominal;
-        let p_b = init.p_b_pa.unwrap_or(0.5 * p_s);
         let f_g = self.load.at(init.x_m).gravity_n;
-        // Static balance P_A·A_A − P_B·A_B = F_g (SPEC §7), clamped to [P_T, P_S].
-        let p_a = init.p_a_pa.unwrap_or_else(|| {
-            ((f_g + p_b * self.cyl.area_b_m2) / self.cyl.area_a_m2).clamp(self.p_t, p_s)
-        });
+        let (p_a, p_b) = self.initial_pressures(init, f_g, p_s);
         let mut s = [0.0; N];
         s[X] = init.x_m;
         s[PA] = p_a;
@@ -146,6 +154,31 @@ impl Plant {
             s[PSI] = supply::swivel_for_flow(pump, pump.leakage_m3_s_pa * p_s);
         }
         s
+    }
+
+    /// Chamber pressures at rest (SPEC §7). Both unset: the operating point
+    /// (2.72) for the static load pressure P_L0 = F_g/A_A, i.e. the
+    /// pressures a zero-lapped valve holds the load at, each clamped to
+    /// [P_T, P_S]. One given: the other from the force balance
+    /// P_A·A_A − P_B·A_B = F_g, clamped. Both given: as given.
+    fn initial_pressures(&self, init: Initial, f_g: f64, p_s: f64) -> (f64, f64) {
+        let (a_a, a_b, p_t) = (self.cyl.area_a_m2, self.cyl.area_b_m2, self.p_t);
+        let clamp = |p: f64| p.clamp(p_t, p_s);
+        match (init.p_a_pa, init.p_b_pa) {
+            (Some(a), Some(b)) => (a, b),
+            (None, Some(b)) => (clamp((f_g + b * a_b) / a_a), b),
+            (Some(a), None) => (a, clamp((a * a_a - f_g) / a_b)),
+            (None, None) => {
+                let (pa, pb) = operating_point_2_72(
+                    self.flow.k_vb / self.flow.k_va,
+                    self.cyl.mu(),
+                    p_s,
+                    p_t,
+                    f_g / a_a,
+                );
+                (clamp(pa), clamp(pb))
+            }
+        }
     }
 
     /// Simulated time, s.
