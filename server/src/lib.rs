@@ -13,6 +13,7 @@ pub mod live;
 pub mod sessions;
 pub mod state;
 pub mod store;
+pub mod trace_out;
 pub mod user_catalog;
 pub mod wizard;
 

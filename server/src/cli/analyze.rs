@@ -16,8 +16,7 @@ pub fn run(path: &Path, bode_points: usize) -> Result<(), CliError> {
     let report = analyze_text(&text, bode_points)?;
     let json = serde_json::to_string_pretty(&report)
         .map_err(|e| CliError::Failed(format!("cannot encode the report: {e}")))?;
-    println!("{json}");
-    Ok(())
+    super::print_stdout(&(json + "\n"))
 }
 
 /// Parse, validate and analyse a scenario document.

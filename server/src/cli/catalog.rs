@@ -96,8 +96,7 @@ pub fn run(cmd: CatalogCommand) -> Result<(), CliError> {
         },
         CatalogCommand::Export => to_json(&users.export_json())?,
     };
-    print!("{out}");
-    Ok(())
+    super::print_stdout(&out)
 }
 
 fn import(

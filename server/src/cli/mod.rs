@@ -1,7 +1,10 @@
 //! Command-line interface (SPEC §7.1): one module per command.
 //!
 //! Exit status: 0 success, 2 invalid input (one-line message naming the
-//! field), 1 run-time failure. Never a panic.
+//! field), 1 run-time failure. Never a panic: output goes through
+//! [`print_stdout`] / [`print_stderr`], so a closed pipe (`| head`, SIGPIPE
+//! is ignored by the Rust runtime and shows up as EPIPE) or a full disk
+//! (`>/dev/full`) is a run-time failure, not `println!`'s panic.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -95,6 +98,22 @@ pub fn user_catalog() -> Result<crate::user_catalog::UserCatalog, CliError> {
     crate::user_catalog::UserCatalog::open(&dir).map_err(|e| CliError::Invalid(e.to_string()))
 }
 
+/// Write `text` to stdout and flush; a write error is a run-time failure.
+pub(crate) fn print_stdout(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| CliError::Failed(format!("cannot write to stdout: {e}")))
+}
+
+/// Write one line to stderr; if stderr itself is gone there is nobody left
+/// to tell, so the error is dropped (the exit status still says it).
+pub(crate) fn print_stderr(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
+}
+
 /// Run a parsed command line; prints errors to stderr as one line.
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
@@ -108,7 +127,7 @@ pub fn run(cli: Cli) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{e}");
+            print_stderr(&e.to_string());
             e.exit_code()
         }
     }

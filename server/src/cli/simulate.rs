@@ -9,6 +9,7 @@ use serde_json::Value;
 use sim_core::{RunOptions, RunResult, Sample, Scenario, SimError};
 
 use super::CliError;
+use crate::trace_out as server_trace;
 
 /// One line, whatever the inner error printed.
 fn one_line(s: impl std::fmt::Display) -> String {
@@ -25,6 +26,10 @@ pub fn run(scenario: &Path, trace: Option<&Path>) -> Result<(), CliError> {
     })?;
     let scenario = Scenario::from_json(&text, &*super::catalog()?)
         .map_err(|e| CliError::Invalid(one_line(e)))?;
+    // Open the trace file before the run: an unwritable path fails at once.
+    let trace_file = trace
+        .map(|p| std::fs::File::create(p).map_err(trace_error(p)))
+        .transpose()?;
     let options = RunOptions {
         trace_every: 1,
         max_samples: if trace.is_some() { usize::MAX } else { 0 },
@@ -33,11 +38,19 @@ pub fn run(scenario: &Path, trace: Option<&Path>) -> Result<(), CliError> {
         SimError::Invalid(e) => CliError::Invalid(one_line(e)),
         other => CliError::Failed(one_line(other)),
     })?;
-    if let (Some(path), Some(format)) = (trace, format) {
-        write_trace(path, format, &result.trace)?;
+    if let (Some(path), Some(format), Some(file)) = (trace, format, trace_file) {
+        write_trace(file, format, &result.trace).map_err(trace_error(path))?;
     }
-    println!("{}", metrics_json(&result)?);
-    Ok(())
+    super::print_stdout(&(metrics_json(&result)? + "\n"))
+}
+
+fn trace_error(path: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
+    move |e| {
+        CliError::Failed(one_line(format!(
+            "{}: cannot write trace: {e}",
+            path.display()
+        )))
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -72,26 +85,15 @@ fn metrics_json(r: &RunResult) -> Result<String, CliError> {
     serde_json::to_string_pretty(&v).map_err(|e| CliError::Failed(one_line(e)))
 }
 
-fn write_trace(path: &Path, format: TraceFormat, trace: &[Sample]) -> Result<(), CliError> {
-    let fail = |e: std::io::Error| {
-        CliError::Failed(one_line(format!(
-            "{}: cannot write trace: {e}",
-            path.display()
-        )))
-    };
-    let file = std::fs::File::create(path).map_err(fail)?;
+fn write_trace(
+    file: std::fs::File,
+    format: TraceFormat,
+    trace: &[Sample],
+) -> std::io::Result<()> {
     let mut w = std::io::BufWriter::new(file);
     match format {
-        TraceFormat::Json => {
-            serde_json::to_writer(&mut w, trace).map_err(|e| CliError::Failed(one_line(e)))?;
-        }
-        TraceFormat::Csv => {
-            writeln!(w, "{}", Sample::COLUMNS.join(",")).map_err(fail)?;
-            for s in trace {
-                let row: Vec<String> = s.values().iter().map(|v| v.to_string()).collect();
-                writeln!(w, "{}", row.join(",")).map_err(fail)?;
-            }
-        }
+        TraceFormat::Json => server_trace::write_json(&mut w, trace)?,
+        TraceFormat::Csv => server_trace::write_csv(&mut w, trace)?,
     }
-    w.flush().map_err(fail)
+    w.flush()
 }

@@ -127,8 +127,7 @@ pub fn run(args: TuneArgs) -> Result<(), CliError> {
         bench.as_ref().map(|b| b.source.as_str()),
         args.axis_name,
     )?;
-    println!("{}", sheet.render_with(format, ExportOptions { precision }));
-    Ok(())
+    super::print_stdout(&(sheet.render_with(format, ExportOptions { precision }) + "\n"))
 }
 
 fn options(a: &TuneArgs) -> CommissionOptions {
@@ -180,7 +179,10 @@ fn commission_with_progress(
             match rx.recv_timeout(Duration::from_millis(250)) {
                 Ok(r) => {
                     if !quiet {
-                        eprintln!("tune: 100 % ({} runs)", progress.snapshot().done);
+                        super::print_stderr(&format!(
+                            "tune: 100 % ({} runs)",
+                            progress.snapshot().done
+                        ));
                     }
                     return r.map_err(|e| match e {
                         SweepError::Invalid(e) => invalid(e),
@@ -192,7 +194,10 @@ fn commission_with_progress(
                     let pct = (snap.fraction * 10.0).floor() as usize * 10;
                     if !quiet && pct > shown && pct < 100 {
                         shown = pct;
-                        eprintln!("tune: {pct} % ({}/{} runs)", snap.done, snap.total);
+                        super::print_stderr(&format!(
+                            "tune: {pct} % ({}/{} runs)",
+                            snap.done, snap.total
+                        ));
                     }
                 }
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
