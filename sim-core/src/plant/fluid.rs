@@ -74,13 +74,34 @@ impl BulkModulus {
 /// Lowest gauge pressure a chamber may reach (cavitation floor), Pa.
 pub const P_FLOOR_GAUGE_PA: f64 = P_ABS_FLOOR_PA - P_ATM_PA;
 
-/// Ṗ = β/V·q_net with the floor: no further decrease at the floor.
+/// (Ṗ, V̇_void) of one chamber, mass-conserving at the cavitation floor
+/// (issue #14): while a void (vapour/air-release cavity) is open, or the
+/// chamber sits at the floor and loses oil, the pressure holds and the net
+/// oil flow changes the void instead, V̇_void = −q_net; only once the void
+/// is refilled does the pressure rise again, Ṗ = β/V·q_net (2.56), (2.57).
+/// The crossings inside a step are settled by [`settle_void`].
 #[inline]
-pub fn pressure_rate(beta: f64, volume: f64, q_net: f64, p: f64) -> f64 {
-    let d = beta / volume * q_net;
-    if p <= P_FLOOR_GAUGE_PA && d < 0.0 {
-        0.0
+pub fn chamber_rates(beta: f64, volume: f64, q_net: f64, p: f64, void: f64) -> (f64, f64) {
+    if void > 0.0 || (p <= P_FLOOR_GAUGE_PA && q_net < 0.0) {
+        (0.0, -q_net)
     } else {
-        d
+        (beta / volume * q_net, 0.0)
+    }
+}
+
+/// Settle a chamber after a step so that either the void is empty or the
+/// pressure is at the floor, moving volume between the two with the
+/// compliance V/β at the floor (where both sides of a crossing are): an
+/// overshoot below the floor opens a void of V/β·(P_floor − P); refilling
+/// more than the void compresses the excess oil, P = P_floor + β/V·excess.
+#[inline]
+pub fn settle_void(p: &mut f64, void: &mut f64, beta_floor: f64, volume: f64) {
+    if *void < 0.0 {
+        *p = p.max(P_FLOOR_GAUGE_PA) - *void * beta_floor / volume;
+        *void = 0.0;
+    }
+    if *p < P_FLOOR_GAUGE_PA {
+        *void += (P_FLOOR_GAUGE_PA - *p) * volume / beta_floor;
+        *p = P_FLOOR_GAUGE_PA;
     }
 }

@@ -17,13 +17,14 @@ use crate::params::{
     CylinderParams, FrictionParams, LeakageParams, PlantParams, PumpParams, SupplyParams,
 };
 use events::{Event, Schedule};
-use fluid::{BulkModulus, P_FLOOR_GAUGE_PA, pressure_rate};
+use fluid::{BulkModulus, P_FLOOR_GAUGE_PA, chamber_rates, settle_void};
 use integrator::{RK4_STABLE_H_LAMBDA, rk4_step};
 use load::LoadTable;
 use valve::{DelayLine, FlowModel, SpoolModel};
 
-/// Number of states: x, v, P_A, P_B, y1, x_v, ẋ_v, P_S, ψ_s, ψ̇_s.
-pub const N: usize = 10;
+/// Number of states: x, v, P_A, P_B, y1, x_v, ẋ_v, P_S, ψ_s, ψ̇_s, and the
+/// void volumes of chambers A and B (cavitation, mass-conserving).
+pub const N: usize = 12;
 const X: usize = 0;
 const V: usize = 1;
 const PA: usize = 2;
@@ -34,6 +35,8 @@ const WV: usize = 6;
 const PS: usize = 7;
 const PSI: usize = 8;
 const DPSI: usize = 9;
+const VOID_A: usize = 10;
+const VOID_B: usize = 11;
 
 /// Pressures above this (gauge, Pa) can only come from a numerical blow-up.
 const P_SANE_MAX_PA: f64 = 1.0e10;
@@ -95,6 +98,8 @@ pub struct Plant {
     flow: FlowModel,
     spool: SpoolModel,
     beta: BulkModulus,
+    /// β_e at the cavitation floor (the compliance of a void crossing).
+    beta_floor: f64,
     load: LoadTable,
     schedule: Schedule,
     p_t: f64,
@@ -119,6 +124,7 @@ impl Plant {
             SupplyParams::Pump { pump, .. } => Some(pump),
             SupplyParams::Constant { .. } => None,
         };
+        let beta = BulkModulus::new(&p.fluid);
         let mut plant = Self {
             cyl: p.cylinder,
             friction: p.friction,
@@ -126,7 +132,8 @@ impl Plant {
             pump,
             flow: FlowModel::new(&p.valve, numerics.laminar_pressure_pa),
             spool: SpoolModel::new(&p.valve.dynamics),
-            beta: BulkModulus::new(&p.fluid),
+            beta_floor: beta.at(P_FLOOR_GAUGE_PA),
+            beta,
             load: LoadTable::new(&p.load, p.cylinder.stroke_m),
             schedule: Schedule::new(events),
             p_t: p.supply.tank_pressure_pa(),
@@ -203,6 +210,25 @@ impl Plant {
     pub fn x_v(&self) -> f64 {
         self.state[XV]
     }
+    /// Void (cavity) volumes of chambers A and B, m³: oil missing from a
+    /// chamber held at the cavitation floor, refilled before it pressurises.
+    pub fn void_volumes_m3(&self) -> (f64, f64) {
+        (self.state[VOID_A], self.state[VOID_B])
+    }
+    /// Chamber volumes V_A(x), V_B(x) now, m³.
+    pub fn chamber_volumes_m3(&self) -> (f64, f64) {
+        let x = self.state[X];
+        (self.cyl.volume_a_m3(x), self.cyl.volume_b_m3(x))
+    }
+    /// Effective bulk moduli β_e(P_A), β_e(P_B) now, Pa.
+    pub fn bulk_moduli_pa(&self) -> (f64, f64) {
+        (self.beta.at(self.state[PA]), self.beta.at(self.state[PB]))
+    }
+    /// Net oil flows into chambers A and B now (valve flow, piston
+    /// displacement, leakage: the right-hand sides of (2.56), (2.57)), m³/s.
+    pub fn net_chamber_flows_m3_s(&self) -> (f64, f64) {
+        self.net_flows(self.t, &self.state)
+    }
     /// Supply pressure at the current time, Pa.
     pub fn p_s_pa(&self) -> f64 {
         self.supply_pressure(self.t, &self.state)
@@ -269,12 +295,12 @@ impl Plant {
         let p_s = self.supply_pressure(t, s);
         let q = self.flow.flows(s[XV], p_a, p_b, p_s, self.p_t);
         let c = &self.cyl;
-        let leak_ab = self.leak.cross_port_m3_s_pa * (p_a - p_b);
-        let qa_net = q.q_a - c.area_a_m2 * v - leak_ab - self.leak.external_a_m3_s_pa * p_a;
-        let qb_net = -q.q_b + c.area_b_m2 * v + leak_ab - self.leak.external_b_m3_s_pa * p_b;
+        let (qa_net, qb_net) = self.net_of_port_flows(s, q);
         let mut d = [0.0; N];
-        d[PA] = pressure_rate(self.beta.at(p_a), c.volume_a_m3(x), qa_net, p_a);
-        d[PB] = pressure_rate(self.beta.at(p_b), c.volume_b_m3(x), qb_net, p_b);
+        (d[PA], d[VOID_A]) =
+            chamber_rates(self.beta.at(p_a), c.volume_a_m3(x), qa_net, p_a, s[VOID_A]);
+        (d[PB], d[VOID_B]) =
+            chamber_rates(self.beta.at(p_b), c.volume_b_m3(x), qb_net, p_b, s[VOID_B]);
         let ld = self.load.at(x);
         let f_f = motion::friction_force(&self.friction, ld.friction_scale, v);
         let f_ext = self.schedule.force_at(t);
@@ -309,6 +335,24 @@ impl Plant {
         d
     }
 
+    /// Net flows into the chambers for the port flows `q` at state `s`.
+    #[inline]
+    fn net_of_port_flows(&self, s: &[f64; N], q: valve::PortFlows) -> (f64, f64) {
+        let (v, p_a, p_b) = (s[V], s[PA], s[PB]);
+        let c = &self.cyl;
+        let leak_ab = self.leak.cross_port_m3_s_pa * (p_a - p_b);
+        (
+            q.q_a - c.area_a_m2 * v - leak_ab - self.leak.external_a_m3_s_pa * p_a,
+            -q.q_b + c.area_b_m2 * v + leak_ab - self.leak.external_b_m3_s_pa * p_b,
+        )
+    }
+
+    fn net_flows(&self, t: f64, s: &[f64; N]) -> (f64, f64) {
+        let p_s = self.supply_pressure(t, s);
+        let q = self.flow.flows(s[XV], s[PA], s[PB], p_s, self.p_t);
+        self.net_of_port_flows(s, q)
+    }
+
     /// Keep the state inside its physical set after a step.
     #[inline]
     fn project(&self, s: &mut [f64; N]) {
@@ -316,8 +360,13 @@ impl Plant {
         self.spool.project(&mut xv, &mut w);
         s[XV] = xv;
         s[WV] = w;
-        s[PA] = s[PA].max(P_FLOOR_GAUGE_PA);
-        s[PB] = s[PB].max(P_FLOOR_GAUGE_PA);
+        let beta_floor = self.beta_floor;
+        let (va, vb) = (self.cyl.volume_a_m3(s[X]), self.cyl.volume_b_m3(s[X]));
+        let (mut pa, mut void_a) = (s[PA], s[VOID_A]);
+        settle_void(&mut pa, &mut void_a, beta_floor, va);
+        let (mut pb, mut void_b) = (s[PB], s[VOID_B]);
+        settle_void(&mut pb, &mut void_b, beta_floor, vb);
+        (s[PA], s[VOID_A], s[PB], s[VOID_B]) = (pa, void_a, pb, void_b);
         if self.pump.is_some() {
             s[PS] = s[PS].max(P_FLOOR_GAUGE_PA);
             s[PSI] = s[PSI].clamp(0.0, 1.0);
