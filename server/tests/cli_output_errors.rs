@@ -36,13 +36,22 @@ fn stdout_whose_reader_has_gone_exits_1() {
 
 #[test]
 fn full_stdout_exits_1_for_every_printing_command() {
-    let full = || OpenOptions::new().write(true).open("/dev/full").expect("/dev/full");
+    let full = || {
+        OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .expect("/dev/full")
+    };
     let scenario = example("axis2_tc1_pi.json");
     let commands: [&[&std::ffi::OsStr]; 4] = [
         &["simulate".as_ref(), scenario.as_os_str()],
         &["analyze".as_ref(), scenario.as_os_str()],
         &["catalog".as_ref(), "list".as_ref()],
-        &["catalog".as_ref(), "show".as_ref(), "rexroth-4wrte-10-v1-100l".as_ref()],
+        &[
+            "catalog".as_ref(),
+            "show".as_ref(),
+            "rexroth-4wrte-10-v1-100l".as_ref(),
+        ],
     ];
     for args in commands {
         let out = bin().args(args).stdout(full()).output().expect("run");

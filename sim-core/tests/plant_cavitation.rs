@@ -26,7 +26,8 @@ fn axis(gravity_n: f64, mass_kg: f64, air: f64, command: &[(f64, f64)], duration
     d["controller"] = json!({"kind": "open_loop", "command": command});
     d["reference"] = json!({"kind": "segments", "start_m": 0.5,
                             "segments": [{"type": "dwell", "duration_s": duration_s}]});
-    d["sim"] = json!({"duration_s": duration_s, "control_period_s": T_S, "initial_position_m": 0.5});
+    d["sim"] =
+        json!({"duration_s": duration_s, "control_period_s": T_S, "initial_position_m": 0.5});
     d
 }
 
@@ -63,18 +64,23 @@ fn balance(d: Value) -> Balance {
             p.chamber_volumes_m3(),
             p.void_volumes_m3(),
         );
-        ([q.0, q.1], [v.0, v.1], [p.p_a_pa(), p.p_b_pa()], [void.0, void.1])
+        (
+            [q.0, q.1],
+            [v.0, v.1],
+            [p.p_a_pa(), p.p_b_pa()],
+            [void.0, void.1],
+        )
     };
     let mut prev = read(&sim);
     let (mut res, mut through, mut max_void) = ([0.0f64; 2], 0.0, 0.0f64);
     for _ in 0..s.sim.steps() {
         sim.step().expect("step");
         let now = read(&sim);
-        for c in 0..2 {
+        for (c, r) in res.iter_mut().enumerate() {
             let q = 0.5 * (prev.0[c] + now.0[c]) * T_S;
             let v_mid = 0.5 * (prev.1[c] + now.1[c]);
             let compressed = v_mid * compliance_integral(&fluid, prev.2[c], now.2[c]);
-            res[c] += q - compressed + (now.3[c] - prev.3[c]);
+            *r += q - compressed + (now.3[c] - prev.3[c]);
             through += q.abs();
             max_void = max_void.max(now.3[c]);
         }
@@ -96,13 +102,23 @@ fn overrunning_load_opens_a_void_and_pays_it_back() {
     // 60 kN pulling the piston out, valve fully open P→A: chamber A cannot
     // be filled as fast as the load pulls, so it cavitates; then the valve
     // reverses and the void has to be refilled before A pressurises.
-    let d = axis(-60_000.0, 800.0, 0.0, &[(0.0, 1.0), (0.15, -0.3), (0.3, 0.0)], 0.6);
+    let d = axis(
+        -60_000.0,
+        800.0,
+        0.0,
+        &[(0.0, 1.0), (0.15, -0.3), (0.3, 0.0)],
+        0.6,
+    );
     let b = balance(d.clone());
     eprintln!(
         "void {:.3e} m³, residual {:.3e} m³, throughput {:.3e} m³",
         b.max_void_m3, b.residual_m3, b.throughput_m3
     );
-    assert!(b.max_void_m3 > 1.0e-5, "no void opened: {:e}", b.max_void_m3);
+    assert!(
+        b.max_void_m3 > 1.0e-5,
+        "no void opened: {:e}",
+        b.max_void_m3
+    );
     assert!(
         b.residual_m3 < TOLERANCE * (b.throughput_m3 + b.max_void_m3),
         "residual {:e} m³",

@@ -66,10 +66,7 @@ fn steady_velocity_matches_the_orifice_equation() {
 fn spec_7_initial_pressures(f_g: f64) -> (f64, f64) {
     let p = presets::axis3();
     let (a_a, mu, sigma) = (p.cylinder.area_a_m2, p.cylinder.mu(), p.valve.sigma);
-    let (p_s, p_t) = (
-        p.supply.nominal_pressure_pa(),
-        p.supply.tank_pressure_pa(),
-    );
+    let (p_s, p_t) = (p.supply.nominal_pressure_pa(), p.supply.tank_pressure_pa());
     let p_l0 = f_g / a_a;
     let den = sigma.powi(2) + mu.powi(3);
     let p_a = (mu.powi(3) * p_s + sigma.powi(2) * p_l0 + mu * sigma.powi(2) * p_t) / den;

@@ -39,8 +39,7 @@ pub fn run(args: ImportArgs) -> Result<(), CliError> {
     let imported = read_measurement(&args.data, &args.measurement)?;
     let report = serde_json::to_string_pretty(&imported.report)
         .map_err(|e| CliError::Failed(e.to_string()))?;
-    println!("{report}");
-    Ok(())
+    super::print_stdout(&(report + "\n"))
 }
 
 /// Read and import a measurement file; refuses files over the size cap

@@ -109,16 +109,17 @@ fn print_banner(config: &ServerConfig, local: SocketAddr) {
     } else {
         host
     };
-    match &config.token {
-        Some(t) => println!(
-            "hydrotune serving at http://{host}:{}/?token={t}",
-            local.port()
-        ),
-        None => println!("hydrotune serving at http://{host}:{}/", local.port()),
-    }
-    println!("data directory: {}", config.data_dir.display());
+    let url = match &config.token {
+        Some(t) => format!("http://{host}:{}/?token={t}", local.port()),
+        None => format!("http://{host}:{}/", local.port()),
+    };
+    // A reader that stops after the first line (`| head -1`) must not take
+    // the server down: the banner is best effort (never a panic, SPEC §7.1).
     use std::io::Write;
-    let _ = std::io::stdout().flush();
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "hydrotune serving at {url}")
+        .and_then(|()| writeln!(out, "data directory: {}", config.data_dir.display()))
+        .and_then(|()| out.flush());
 }
 
 fn check_limits(l: &Limits) -> Result<(), CliError> {

@@ -85,11 +85,7 @@ fn metrics_json(r: &RunResult) -> Result<String, CliError> {
     serde_json::to_string_pretty(&v).map_err(|e| CliError::Failed(one_line(e)))
 }
 
-fn write_trace(
-    file: std::fs::File,
-    format: TraceFormat,
-    trace: &[Sample],
-) -> std::io::Result<()> {
+fn write_trace(file: std::fs::File, format: TraceFormat, trace: &[Sample]) -> std::io::Result<()> {
     let mut w = std::io::BufWriter::new(file);
     match format {
         TraceFormat::Json => server_trace::write_json(&mut w, trace)?,
