@@ -23,11 +23,12 @@ use crate::wizard::{self, Facts, Need};
 #[serde(deny_unknown_fields)]
 pub struct SessionPatch {
     pub name: Option<String>,
-    /// A whole new scenario document (SPEC §7); restarts a running live simulation.
-    #[schema(value_type = Option<Object>)]
+    /// A whole new scenario document (SPEC §7; JSON Schema at
+    /// `/api/v1/schema/scenario.json`); restarts a running live simulation.
+    #[schema(value_type = Option<sim_core::scenario::raw::RawScenario>)]
     pub scenario: Option<Value>,
     /// New controller section (SPEC §7 table); takes effect on the next control sample.
-    #[schema(value_type = Option<Object>)]
+    #[schema(value_type = Option<sim_core::control::ControllerConfig>)]
     pub controller: Option<Value>,
     /// Live speed-up, 0 < speed ≤ --max-speed.
     pub speed: Option<f64>,

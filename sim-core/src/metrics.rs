@@ -17,6 +17,7 @@ const SATURATED: f64 = 1.0 - 1e-9;
 
 /// Metrics of one move (a quintic segment and the dwell after it).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct MoveMetrics {
     pub t_start_s: f64,
     pub t_end_s: f64,
@@ -34,6 +35,7 @@ pub struct MoveMetrics {
 
 /// Metrics of one dwell.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct DwellMetrics {
     pub t_start_s: f64,
     pub t_end_s: f64,
@@ -50,6 +52,7 @@ pub struct DwellMetrics {
 
 /// All metrics of a run or of one cycle.
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Metrics {
     pub samples: usize,
     pub duration_s: f64,

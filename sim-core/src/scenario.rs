@@ -3,7 +3,7 @@
 //! into the types the simulation trusts, every message naming the JSON
 //! path and the allowed range.
 
-mod raw;
+pub mod raw;
 
 use serde_json::Value;
 

@@ -76,6 +76,7 @@ pub struct ValveSummary {
 /// Filter for [`Catalog::search`]; every set field must match.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[cfg_attr(feature = "schema", derive(utoipa::IntoParams), into_params(parameter_in = Query))]
 pub struct ValveFilter {
     /// Case-insensitive substring of the manufacturer.
     pub manufacturer: Option<String>,
@@ -85,7 +86,9 @@ pub struct ValveFilter {
     pub max_rated_flow_l_min: Option<f64>,
     /// `true`: σ = 1 only; `false`: σ ≠ 1 only.
     pub symmetric: Option<bool>,
+    #[cfg_attr(feature = "schema", param(inline))]
     pub characteristic: Option<Characteristic>,
+    #[cfg_attr(feature = "schema", param(inline))]
     pub class: Option<ValveClass>,
     /// Case-insensitive substring of id, family, type code or description.
     pub text: Option<String>,

@@ -57,6 +57,7 @@ impl<T> Sourced<T> {
 /// gives no dynamic figures (docs/catalog.md, "Class estimates").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub enum ValveClass {
     /// Direct-operated proportional valve with spool position feedback (4WREE, KBSDG4V).
     DirectProportional,
@@ -89,6 +90,7 @@ pub enum Lap {
 /// Shape of the flow characteristic (flow fraction vs command).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub enum Characteristic {
     /// Flow proportional to command past the deadband (Rexroth "L").
     Linear,

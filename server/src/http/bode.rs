@@ -4,7 +4,7 @@
 //! automatically designed PI benchmark, from `sim_core::linear::analyze`.
 
 use axum::Json;
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use serde::Deserialize;
 use serde_json::{Value, json};
 use sim_core::Scenario;
@@ -12,15 +12,18 @@ use sim_core::linear::report::{AnalysisRequest, analyze};
 use utoipa::IntoParams;
 
 use super::error::{ApiError, ErrorBody};
+use super::extract::{ApiPath, ApiQuery};
 use super::simulate::{batch, validated_for_batch};
 use crate::sessions;
 use crate::state::AppState;
 
 /// Number of frequencies.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct BodeQuery {
     /// Points on the log-spaced frequency grid, 10 … 1000 (default 120).
+    #[param(minimum = 10, maximum = 1000)]
     pub points: Option<usize>,
 }
 
@@ -31,8 +34,8 @@ pub struct BodeQuery {
               (status = 422, body = ErrorBody), (status = 429, body = ErrorBody)))]
 pub async fn bode(
     State(state): State<AppState>,
-    Path(id): Path<String>,
-    Query(q): Query<BodeQuery>,
+    ApiPath(id): ApiPath<String>,
+    ApiQuery(q): ApiQuery<BodeQuery>,
 ) -> Result<Json<Value>, ApiError> {
     let points = q.points.unwrap_or(120);
     if !(10..=1000).contains(&points) {

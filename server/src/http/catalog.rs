@@ -2,13 +2,14 @@
 //! valve-catalog crate lands, the valve and cylinder catalogue.
 
 use axum::Json;
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode, header};
 use serde::Serialize;
 use serde_json::Value;
 use utoipa::ToSchema;
 
 use super::error::{ApiError, ErrorBody};
+use super::extract::{ApiPath, ApiQuery};
 use crate::state::AppState;
 
 /// A preset in the listing.
@@ -35,7 +36,7 @@ pub async fn presets() -> Json<Vec<PresetSummary>> {
 /// A complete SPEC §7 scenario document by preset name.
 #[utoipa::path(get, path = "/presets/{name}", tag = "presets",
     responses((status = 200, body = Object), (status = 404, body = ErrorBody)))]
-pub async fn preset(Path(name): Path<String>) -> Result<Json<Value>, ApiError> {
+pub async fn preset(ApiPath(name): ApiPath<String>) -> Result<Json<Value>, ApiError> {
     sim_core::presets::scenario_document(&name)
         .map(Json)
         .ok_or_else(|| ApiError::not_found("preset"))
@@ -43,20 +44,12 @@ pub async fn preset(Path(name): Path<String>) -> Result<Json<Value>, ApiError> {
 
 /// Catalogue valves matching the filter (every given field must match).
 #[utoipa::path(get, path = "/catalog/valves", tag = "catalog",
-    params(("manufacturer" = Option<String>, Query), ("size" = Option<String>, Query),
-           ("min_rated_flow_l_min" = Option<f64>, Query), ("max_rated_flow_l_min" = Option<f64>, Query),
-           ("symmetric" = Option<bool>, Query), ("characteristic" = Option<String>, Query),
-           ("class" = Option<String>, Query), ("text" = Option<String>, Query)),
+    params(valve_catalog::catalog::ValveFilter),
     responses((status = 200, body = Vec<Object>), (status = 400, body = ErrorBody)))]
 pub async fn valves(
     State(state): State<AppState>,
-    q: Result<
-        axum::extract::Query<valve_catalog::catalog::ValveFilter>,
-        axum::extract::rejection::QueryRejection,
-    >,
+    ApiQuery(filter): ApiQuery<valve_catalog::catalog::ValveFilter>,
 ) -> Result<Json<Value>, ApiError> {
-    let axum::extract::Query(filter) =
-        q.map_err(|e| ApiError::bad_request("invalid_query", e.body_text()))?;
     let list = state.user_catalog.catalog().search(&filter);
     serde_json::to_value(list)
         .map(Json)
@@ -68,7 +61,7 @@ pub async fn valves(
     responses((status = 200, body = Object), (status = 404, body = ErrorBody)))]
 pub async fn valve(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<Value>, ApiError> {
     let cat = state.user_catalog.catalog();
     let detail = cat
@@ -124,7 +117,7 @@ pub async fn add_user_valves(
     responses((status = 204), (status = 404, body = ErrorBody)))]
 pub async fn remove_user_valve(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<StatusCode, ApiError> {
     let cat = state.user_catalog.clone();
     let found = tokio::task::spawn_blocking(move || cat.remove(&id))

@@ -7,8 +7,7 @@
 
 use axum::Json;
 use axum::body::Bytes;
-use axum::extract::rejection::QueryRejection;
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use axum::http::StatusCode;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -17,6 +16,7 @@ use trace_import::{ColumnMap, Format, ImportError, ImportOptions};
 use utoipa::{IntoParams, ToSchema};
 
 use super::error::{ApiError, ErrorBody};
+use super::extract::{ApiPath, ApiQuery};
 use super::simulate::batch;
 use crate::sessions;
 use crate::state::AppState;
@@ -41,9 +41,10 @@ pub struct ImportQuery {
     /// Display name (default `measurement N`).
     pub name: Option<String>,
     /// `csv` or `json` (default: detected).
-    #[param(value_type = Option<String>)]
+    #[param(value_type = Option<String>, pattern = "^(csv|json)$")]
     pub format: Option<Format>,
     /// CSV separator: `,` `;` or `tab` (default: detected from the header).
+    #[param(pattern = "^(,|;|tab)$")]
     pub delimiter: Option<String>,
     /// Accept decimal commas (default: yes unless the separator is `,`).
     pub decimal_comma: Option<bool>,
@@ -86,11 +87,10 @@ pub struct MeasurementView {
               (status = 422, body = ErrorBody, description = "file refused: the message names row and column")))]
 pub async fn create(
     State(state): State<AppState>,
-    Path(id): Path<String>,
-    query: Result<Query<ImportQuery>, QueryRejection>,
+    ApiPath(id): ApiPath<String>,
+    ApiQuery(q): ApiQuery<ImportQuery>,
     body: Bytes,
 ) -> Result<(StatusCode, Json<ImportedView>), ApiError> {
-    let Query(q) = query.map_err(|e| ApiError::bad_request("invalid_query", e.body_text()))?;
     sessions::get(&state, &id).await?;
     let options = import_options(&q)?;
     let name = q.name.clone().unwrap_or_default();
@@ -217,7 +217,7 @@ async fn store(
     responses((status = 200, body = Vec<MeasurementInfo>), (status = 404, body = ErrorBody)))]
 pub async fn list(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<Vec<MeasurementInfo>>, ApiError> {
     sessions::get(&state, &id).await?;
     Ok(Json(state.store.list_measurements(id).await?))
@@ -229,10 +229,9 @@ pub async fn list(
     responses((status = 200, body = MeasurementView), (status = 404, body = ErrorBody)))]
 pub async fn get(
     State(state): State<AppState>,
-    Path((id, mid)): Path<(String, i64)>,
-    query: Result<Query<SamplesQuery>, QueryRejection>,
+    ApiPath((id, mid)): ApiPath<(String, i64)>,
+    ApiQuery(q): ApiQuery<SamplesQuery>,
 ) -> Result<Json<MeasurementView>, ApiError> {
-    let Query(q) = query.map_err(|e| ApiError::bad_request("invalid_query", e.body_text()))?;
     let (info, trace) = load(&state, &id, mid).await?;
     let max = q.max_points.unwrap_or(DEFAULT_POINTS).clamp(2, MAX_POINTS);
     let every = trace.len().div_ceil(max).max(1);

@@ -6,6 +6,7 @@
 mod axis;
 mod bode;
 mod catalog;
+pub mod contract;
 pub mod error;
 pub mod extract;
 mod measurements;
@@ -43,7 +44,7 @@ pub use stream::{Incoming, serve_viewer};
 #[derive(OpenApi)]
 #[openapi(
     info(title = "hydrotune API", description = "Commissioning server for hydraulic cylinder drives (SPEC §7.1). Errors are `{code, message, field}`."),
-    tags((name = "sessions"), (name = "wizard"), (name = "live"), (name = "simulate"), (name = "presets"), (name = "catalog"), (name = "tuning"), (name = "measurements"), (name = "health"))
+    tags((name = "sessions"), (name = "wizard"), (name = "live"), (name = "simulate"), (name = "presets"), (name = "catalog"), (name = "tuning"), (name = "measurements"), (name = "scenario"), (name = "health"))
 )]
 struct ApiDoc;
 
@@ -53,6 +54,7 @@ pub fn app(state: AppState) -> Router {
         .routes(routes!(healthz))
         .nest("/api/v1", api_routes())
         .split_for_parts();
+    let openapi = contract::finish(openapi, state.config.token.is_some());
     let docs = SwaggerUi::new("/api/v1/docs").url("/api/v1/openapi.json", openapi);
     let limits = &state.config.limits;
     let mut router = Router::new()
@@ -61,6 +63,8 @@ pub fn app(state: AppState) -> Router {
         .route("/api/v1", get(api_not_found))
         .route("/api/v1/{*rest}", axum::routing::any(api_not_found))
         .merge(web_routes())
+        // After every route: it applies to the routes registered so far.
+        .method_not_allowed_fallback(contract::method_not_allowed)
         .layer(DefaultBodyLimit::max(limits.max_body_bytes))
         .layer(middleware::from_fn_with_state(
             state.clone(),
@@ -114,6 +118,7 @@ fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(tuning::create))
         .routes(routes!(tuning::get, tuning::cancel))
         .routes(routes!(tuning::create_for_session))
+        .routes(routes!(contract::scenario_schema))
         .merge(measurement_routes())
 }
 

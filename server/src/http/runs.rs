@@ -3,12 +3,13 @@
 //! designed PI benchmark on the same program). Results go to the log.
 
 use axum::Json;
-use axum::extract::{Path, State};
+use axum::extract::State;
 use serde::Serialize;
 use serde_json::{Value, json};
 use utoipa::ToSchema;
 
 use super::error::{ApiError, ErrorBody};
+use super::extract::ApiPath;
 use super::simulate::{batch, validated_for_batch};
 use crate::engine;
 use crate::sessions;
@@ -20,9 +21,9 @@ use crate::store::NewLogEntry;
 pub struct Evaluation {
     /// The parameter set that produced the metrics.
     pub param_set: i64,
-    #[schema(value_type = Object)]
+    #[schema(value_type = sim_core::control::ControllerConfig)]
     pub controller: Value,
-    #[schema(value_type = Object)]
+    #[schema(value_type = sim_core::metrics::Metrics)]
     pub metrics: Value,
 }
 
@@ -32,7 +33,7 @@ pub struct Evaluation {
               (status = 422, body = ErrorBody), (status = 429, body = ErrorBody)))]
 pub async fn evaluate(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<Evaluation>, ApiError> {
     let rec = sessions::get(&state, &id).await?;
     let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
@@ -64,7 +65,7 @@ pub async fn evaluate(
               (status = 429, body = ErrorBody)))]
 pub async fn verify(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<Value>, ApiError> {
     let rec = sessions::get(&state, &id).await?;
     let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;

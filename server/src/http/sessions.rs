@@ -2,7 +2,7 @@
 //! commissioning log, batch evaluation and verification.
 
 use axum::Json;
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -10,7 +10,7 @@ use serde_json::Value;
 use utoipa::{IntoParams, ToSchema};
 
 use super::error::{ApiError, ErrorBody};
-use super::extract::ApiJson;
+use super::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::sessions::{self, SessionPatch, Source};
 use crate::state::AppState;
 use crate::store::{LogEntry, LogOrder, SessionRecord};
@@ -21,8 +21,8 @@ use crate::wizard::{self, Need};
 #[serde(deny_unknown_fields)]
 pub struct CreateSession {
     pub name: String,
-    /// SPEC §7 scenario document.
-    #[schema(value_type = Object)]
+    /// SPEC §7 scenario document (JSON Schema at `/api/v1/schema/scenario.json`).
+    #[schema(value_type = sim_core::scenario::raw::RawScenario)]
     pub scenario: Value,
     /// Live speed-up (default 1 = real time).
     pub speed: Option<f64>,
@@ -46,10 +46,10 @@ pub struct LiveView {
 pub struct SessionView {
     pub id: String,
     pub name: String,
-    #[schema(value_type = Object)]
+    #[schema(value_type = sim_core::scenario::raw::RawScenario)]
     pub scenario: Value,
     /// The scenario's controller section (convenience copy).
-    #[schema(value_type = Object)]
+    #[schema(value_type = sim_core::control::ControllerConfig)]
     pub controller: Value,
     /// Id of the controller parameter set in force.
     pub param_set: i64,
@@ -131,6 +131,7 @@ pub async fn create(
 
 /// Paging of the session list.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct ListQuery {
     /// At most this many sessions (default 500, max 1000), oldest first.
@@ -144,7 +145,7 @@ pub struct ListQuery {
     responses((status = 200, body = Vec<SessionSummary>)))]
 pub async fn list(
     State(state): State<AppState>,
-    Query(q): Query<ListQuery>,
+    ApiQuery(q): ApiQuery<ListQuery>,
 ) -> Result<Json<Vec<SessionSummary>>, ApiError> {
     let limit = q.limit.unwrap_or(500).clamp(1, 1000);
     let offset = q.offset.unwrap_or(0).max(0);
@@ -170,7 +171,7 @@ pub async fn list(
     responses((status = 200, body = SessionView), (status = 404, body = ErrorBody)))]
 pub async fn get(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<SessionView>, ApiError> {
     let rec = sessions::get(&state, &id).await?;
     Ok(Json(view(&state, rec)))
@@ -183,7 +184,7 @@ pub async fn get(
               (status = 422, body = ErrorBody)))]
 pub async fn patch(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
     ApiJson(p): ApiJson<SessionPatch>,
 ) -> Result<Json<SessionView>, ApiError> {
     let rec = sessions::patch(&state, &id, p, Source::Rest).await?;
@@ -195,7 +196,7 @@ pub async fn patch(
     responses((status = 204), (status = 404, body = ErrorBody)))]
 pub async fn delete(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<StatusCode, ApiError> {
     sessions::delete(&state, &id).await?;
     Ok(StatusCode::NO_CONTENT)
@@ -206,7 +207,7 @@ pub async fn delete(
     responses((status = 200, body = SessionView), (status = 409, body = ErrorBody)))]
 pub async fn wizard_next(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<SessionView>, ApiError> {
     let rec = sessions::wizard_move(&state, &id, true).await?;
     Ok(Json(view(&state, rec)))
@@ -217,7 +218,7 @@ pub async fn wizard_next(
     responses((status = 200, body = SessionView), (status = 409, body = ErrorBody)))]
 pub async fn wizard_back(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<SessionView>, ApiError> {
     let rec = sessions::wizard_move(&state, &id, false).await?;
     Ok(Json(view(&state, rec)))
@@ -233,7 +234,7 @@ pub struct StepView {
     pub guidance: &'static str,
     /// Requirements for `wizard/next`.
     pub needs: Vec<Need>,
-    #[schema(value_type = Object)]
+    #[schema(value_type = sim_core::control::ControllerConfig)]
     pub controller: Value,
     /// Derived numbers (μ, σ, K̂_vA, Ĝ range, linear model, PI design, warnings).
     #[schema(value_type = Object)]
@@ -245,7 +246,7 @@ pub struct StepView {
     responses((status = 200, body = StepView), (status = 404, body = ErrorBody)))]
 pub async fn step(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<StepView>, ApiError> {
     let resolver = state.resolver.clone();
     let (rec, needs) = state
@@ -279,6 +280,7 @@ pub async fn step(
 
 /// Paging and filtering of the commissioning log.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct LogQuery {
     /// Only entries with `seq` greater than this (the next page of an
@@ -307,8 +309,8 @@ pub struct LogQuery {
               (status = 404, body = ErrorBody)))]
 pub async fn log(
     State(state): State<AppState>,
-    Path(id): Path<String>,
-    Query(q): Query<LogQuery>,
+    ApiPath(id): ApiPath<String>,
+    ApiQuery(q): ApiQuery<LogQuery>,
 ) -> Result<Response, ApiError> {
     sessions::get(&state, &id).await?;
     let limit = q.limit.unwrap_or(1000).clamp(1, 10_000);

@@ -7,7 +7,7 @@
 //! the robustness block from the latest `robustness` check of exactly the
 //! exported controller (an older check of other parameters is left out).
 
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
@@ -19,6 +19,7 @@ use utoipa::IntoParams;
 use web::sheet::{self, Benchmark, Context, ExportOptions, Format, LogEntry, Precision, Sheet};
 
 use super::error::{ApiError, ErrorBody};
+use super::extract::{ApiPath, ApiQuery};
 use super::simulate::{batch, validated_for_batch};
 use crate::sessions;
 use crate::state::AppState;
@@ -29,25 +30,29 @@ const MAX_TRACE: usize = 20_000;
 
 /// Export format.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct SheetQuery {
     /// `json` (default), `csv`, `html`, `st` or `plcopen` (TC6 XML 2.01).
+    #[param(pattern = "^(json|csv|html|st|plcopen)$")]
     pub format: Option<String>,
     /// Floating-point type of the controller code (`st`, `plcopen`):
     /// `lreal` (default) or `real` for 32-bit PLCs.
+    #[param(pattern = "^(lreal|real)$")]
     pub precision: Option<String>,
 }
 
 /// The parameter sheet of the session's current M-STA parameters.
 #[utoipa::path(get, path = "/sessions/{id}/sheet", tag = "wizard", params(SheetQuery),
-    responses((status = 200, description = "the sheet in the asked format"),
+    responses((status = 200, description = "the sheet in the asked format",
+               content((Object = "application/json"), (String = "text/csv"), (String = "text/html"), (String = "text/plain"), (String = "application/xml"))),
               (status = 400, body = ErrorBody), (status = 404, body = ErrorBody),
               (status = 409, body = ErrorBody, description = "the controller is not msta with compensator agc"),
               (status = 422, body = ErrorBody), (status = 429, body = ErrorBody)))]
 pub async fn sheet(
     State(state): State<AppState>,
-    Path(id): Path<String>,
-    Query(q): Query<SheetQuery>,
+    ApiPath(id): ApiPath<String>,
+    ApiQuery(q): ApiQuery<SheetQuery>,
 ) -> Result<Response, ApiError> {
     let format = Format::parse(q.format.as_deref().unwrap_or("json"))
         .map_err(|e| ApiError::bad_request("invalid_format", e.message).field("format"))?;

@@ -3,7 +3,7 @@
 //! `spawn_blocking`, at most `--max-batch` at a time (429 beyond).
 
 use axum::Json;
-use axum::extract::{Query, State};
+use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -12,7 +12,7 @@ use sim_core::{Sample, Scenario};
 use utoipa::{IntoParams, ToSchema};
 
 use super::error::{ApiError, ErrorBody};
-use super::extract::ApiJson;
+use super::extract::{ApiJson, ApiQuery};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -22,9 +22,11 @@ use crate::state::AppState;
 
 /// Options of a batch run.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct SimulateQuery {
     /// `json` (default) or `csv` (the trace as CSV; metrics in the `X-Hydrotune-Metrics` header).
+    #[param(pattern = "^(json|csv)$")]
     pub format: Option<String>,
     /// Include the trace (default true).
     pub trace: Option<bool>,
@@ -36,7 +38,7 @@ pub struct SimulateQuery {
 #[derive(Debug, Serialize, ToSchema)]
 pub struct SimulateResult {
     /// SPEC §6 metrics of the run.
-    #[schema(value_type = Object)]
+    #[schema(value_type = sim_core::metrics::Metrics)]
     pub metrics: Value,
     /// Trace, column-major (`Sample::COLUMNS`: SPEC §7 names plus v_m_s,
     /// v_ref_m_s, gain_true_m_s); absent with `trace=false`.
@@ -45,7 +47,7 @@ pub struct SimulateResult {
     /// Control samples between two trace rows.
     pub decimate: usize,
     /// Metrics per pass of the reference program.
-    #[schema(value_type = Vec<Object>)]
+    #[schema(value_type = Vec<sim_core::metrics::Metrics>)]
     pub cycles: Value,
     /// True if --max-trace-points cut the trace short.
     pub trace_truncated: bool,
@@ -53,12 +55,15 @@ pub struct SimulateResult {
 
 /// Simulate a scenario once.
 #[utoipa::path(post, path = "/simulate", tag = "simulate", params(SimulateQuery),
-    request_body(content = Object, description = "SPEC §7 scenario document"),
-    responses((status = 200, body = SimulateResult), (status = 413, body = ErrorBody),
+    request_body(content = sim_core::scenario::raw::RawScenario, description = "SPEC §7 scenario document (JSON Schema at /api/v1/schema/scenario.json)"),
+    responses((status = 200, description = "metrics and trace; with format=csv or Accept: text/csv the trace as CSV",
+               content((SimulateResult = "application/json"), (String = "text/csv"))),
+              (status = 400, body = ErrorBody, description = "format is neither json nor csv"),
+              (status = 413, body = ErrorBody),
               (status = 422, body = ErrorBody), (status = 429, body = ErrorBody)))]
 pub async fn simulate(
     State(state): State<AppState>,
-    Query(q): Query<SimulateQuery>,
+    ApiQuery(q): ApiQuery<SimulateQuery>,
     headers: HeaderMap,
     ApiJson(doc): ApiJson<Value>,
 ) -> Result<Response, ApiError> {

@@ -5,13 +5,16 @@
 
 use std::sync::Arc;
 
+use axum::extract::State;
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{Path, State};
+use axum::http::HeaderMap;
 use axum::response::Response;
 use futures_util::{Sink, SinkExt, Stream, StreamExt};
 use tokio::sync::broadcast::error::RecvError;
 
 use super::error::ApiError;
+use super::extract::{ApiPath, websocket_upgrade};
 use crate::live::messages::{COLUMNS, ClientMsg};
 use crate::live::{LiveHandle, ServerMsg, ViewerGuard};
 use crate::sessions::{self, Source};
@@ -29,14 +32,22 @@ const WRITE_BUFFER: usize = 16 * 1024;
 /// Open the live stream (starts the live simulation if idle).
 #[utoipa::path(get, path = "/sessions/{id}/stream", tag = "live",
     description = "WebSocket upgrade. Message schema in docs/api.md.",
+    params(("Upgrade" = String, Header, pattern = "^websocket$"),
+           ("Connection" = String, Header, pattern = "^[Uu]pgrade$"),
+           ("Sec-WebSocket-Version" = String, Header, pattern = "^13$"),
+           ("Sec-WebSocket-Key" = String, Header, pattern = "^[A-Za-z0-9+/]{22}==$")),
     responses((status = 101, description = "switching to WebSocket"),
+              (status = 400, body = super::error::ErrorBody, description = "not a valid WebSocket handshake"),
               (status = 404, body = super::error::ErrorBody),
+              (status = 426, body = super::error::ErrorBody, description = "the connection cannot be upgraded"),
               (status = 429, body = super::error::ErrorBody, description = "--max-live or --max-viewers reached")))]
 pub async fn stream(
-    ws: WebSocketUpgrade,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+    headers: HeaderMap,
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Response, ApiError> {
+    let ws = websocket_upgrade(ws, &headers)?;
     let handle = sessions::ensure_live(&state, &id).await?;
     let max = state.config.limits.max_viewers;
     if handle.viewers() >= max {

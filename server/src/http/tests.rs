@@ -419,3 +419,162 @@ async fn the_log_is_paged_by_a_byte_budget_with_a_cursor_header() {
         "newest first, cut by the byte budget: {renames}"
     );
 }
+
+fn get(uri: &str) -> Request<Body> {
+    Request::get(uri).body(Body::empty()).unwrap()
+}
+
+/// Issue #17 item 10: query, path, content-type, trailing-data and 405
+/// rejections were plain text or empty before; now all are `{code, message,
+/// field}` with `field` naming what the client sent.
+#[tokio::test]
+async fn every_rejection_is_the_json_error_shape() {
+    let s = state();
+    let id = new_session(&s).await;
+    let (st, e) = call(
+        &s,
+        get(&format!("/api/v1/sessions/{id}/log?newest_first=null")),
+    )
+    .await;
+    assert_eq!(
+        (st, &e["code"], &e["field"]),
+        (
+            StatusCode::BAD_REQUEST,
+            &json!("invalid_query"),
+            &json!("newest_first")
+        ),
+        "{e}"
+    );
+    let (st, e) = call(&s, get("/api/v1/sessions/%FF/step")).await;
+    assert_eq!(
+        (st, &e["code"], &e["field"]),
+        (
+            StatusCode::BAD_REQUEST,
+            &json!("invalid_path"),
+            &json!("id")
+        ),
+        "{e}"
+    );
+    let no_type = Request::post("/api/v1/simulate")
+        .body(Body::from("{}"))
+        .unwrap();
+    let (st, e) = call(&s, no_type).await;
+    assert_eq!(
+        (st, &e["code"]),
+        (
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            &json!("unsupported_media_type")
+        ),
+        "{e}"
+    );
+    let put = Request::put("/api/v1/sessions")
+        .body(Body::empty())
+        .unwrap();
+    let resp = app(s.clone()).oneshot(put).await.unwrap();
+    assert_eq!(resp.status(), StatusCode::METHOD_NOT_ALLOWED);
+    assert!(resp.headers().contains_key("allow"));
+    let bytes = axum::body::to_bytes(resp.into_body(), usize::MAX)
+        .await
+        .unwrap();
+    let e: Value = serde_json::from_slice(&bytes).unwrap();
+    assert_eq!(e["code"], "method_not_allowed", "{e}");
+    let (st, e) = call(&s, get(&format!("/api/v1/sessions/{id}/stream"))).await;
+    assert!(
+        st.is_client_error() && e["code"] == "websocket_handshake",
+        "{st} {e}"
+    );
+}
+
+/// Issue #17 item 11: a body is one JSON document; data after it was accepted.
+#[tokio::test]
+async fn trailing_data_after_a_json_body_is_refused() {
+    let s = state();
+    let id = new_session(&s).await;
+    let req = Request::patch(format!("/api/v1/sessions/{id}"))
+        .header("content-type", "application/json")
+        .body(Body::from(r#"{"name": "b"} {"name": "c"}"#))
+        .unwrap();
+    let (st, e) = call(&s, req).await;
+    assert_eq!(
+        (st, &e["code"]),
+        (StatusCode::BAD_REQUEST, &json!("malformed_json")),
+        "{e}"
+    );
+    let (_, v) = call(&s, get(&format!("/api/v1/sessions/{id}"))).await;
+    assert_eq!(v["name"], "a", "the refused patch changed nothing");
+}
+
+/// Issue #16: the document lists what the extractors answer, and the
+/// scenario is a schema generated from sim-core's types, not `object`.
+#[tokio::test]
+async fn openapi_documents_rejections_and_the_typed_scenario() {
+    let s = state();
+    let (st, doc) = call(&s, get("/api/v1/openapi.json")).await;
+    assert_eq!(st, StatusCode::OK);
+    let ops = doc["paths"].as_object().unwrap();
+    for (path, item) in ops {
+        for (method, op) in item.as_object().unwrap() {
+            let codes = op["responses"].as_object().unwrap();
+            if op.get("requestBody").is_some() {
+                for c in ["400", "413", "415", "422"] {
+                    assert!(codes.contains_key(c), "{method} {path} lacks {c}");
+                }
+            }
+            if path.contains('{') {
+                assert!(codes.contains_key("404"), "{method} {path} lacks 404");
+                let params = op["parameters"].as_array().unwrap();
+                assert!(params.iter().any(|p| p["in"] == "path"), "{method} {path}");
+            }
+        }
+    }
+    let create = &doc["components"]["schemas"]["CreateSession"]["properties"]["scenario"];
+    assert_eq!(
+        create["$ref"], "#/components/schemas/RawScenario",
+        "{create}"
+    );
+    let raw = &doc["components"]["schemas"]["RawScenario"];
+    assert_eq!(raw["additionalProperties"], false);
+    let req = ["schema", "axis", "controller", "reference"];
+    assert!(
+        req.iter()
+            .all(|f| raw["required"].as_array().unwrap().contains(&json!(f))),
+        "{raw}"
+    );
+    let bode_query = &doc["paths"]["/api/v1/sessions/{id}/bode"]["get"]["parameters"];
+    assert!(
+        bode_query
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p["name"] == "points" && p["in"] == "query")
+    );
+}
+
+/// The standalone JSON Schema is the document's `RawScenario` with its
+/// references moved to `$defs`.
+#[tokio::test]
+async fn the_scenario_json_schema_is_served_from_the_same_types() {
+    let s = state();
+    let resp = app(s.clone())
+        .oneshot(get("/api/v1/schema/scenario.json"))
+        .await
+        .unwrap();
+    assert_eq!(resp.status(), StatusCode::OK);
+    assert_eq!(resp.headers()["content-type"], "application/schema+json");
+    let bytes = axum::body::to_bytes(resp.into_body(), usize::MAX)
+        .await
+        .unwrap();
+    let schema: Value = serde_json::from_slice(&bytes).unwrap();
+    assert_eq!(schema["$ref"], "#/$defs/RawScenario");
+    let (_, doc) = call(&s, get("/api/v1/openapi.json")).await;
+    let from_doc = doc["components"]["schemas"]["RawScenario"].to_string();
+    let standalone = schema["$defs"]["RawScenario"].to_string();
+    assert_eq!(
+        standalone,
+        from_doc.replace("#/components/schemas/", "#/$defs/")
+    );
+    assert!(
+        !schema.to_string().contains("#/components/"),
+        "every reference resolves inside"
+    );
+}

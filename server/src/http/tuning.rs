@@ -17,7 +17,7 @@
 use std::sync::Arc;
 
 use axum::Json;
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::StatusCode;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -30,7 +30,7 @@ use sim_core::tuning::{
 };
 
 use super::error::{ApiError, ErrorBody};
-use super::extract::ApiJson;
+use super::extract::{ApiJson, ApiPath};
 use super::simulate::validated_for_batch;
 use crate::jobs::{Job, JobStatus};
 use crate::sessions;
@@ -105,7 +105,7 @@ pub async fn create(
               (status = 422, body = ErrorBody), (status = 429, body = ErrorBody)))]
 pub async fn create_for_session(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
     ApiJson(body): ApiJson<Value>,
 ) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
     let mut req: JobRequest = parse_request(body)?;
@@ -325,7 +325,7 @@ fn check_values(step: Step, values: Option<&[f64]>) -> Result<(), sim_core::Scen
     responses((status = 200, body = JobStatus), (status = 404, body = ErrorBody)))]
 pub async fn get(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<JobStatus>, ApiError> {
     let job = find(&state, &id)?;
     Ok(Json(job.status(&id)))
@@ -336,7 +336,7 @@ pub async fn get(
     responses((status = 200, body = JobStatus), (status = 404, body = ErrorBody)))]
 pub async fn cancel(
     State(state): State<AppState>,
-    Path(id): Path<String>,
+    ApiPath(id): ApiPath<String>,
 ) -> Result<Json<JobStatus>, ApiError> {
     let job = find(&state, &id)?;
     if job.is_finished() {

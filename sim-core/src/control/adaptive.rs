@@ -42,6 +42,7 @@ use crate::estimators::LowPass4;
 /// `pi_agc`; every field optional, defaults below).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct AdaptationConfig {
     /// Corner of the identical low-pass filters, Hz (1, the seed's SG-RLS).
     pub filter_hz: f64,

@@ -77,6 +77,7 @@ pub struct DriveModel {
 /// How a ū-type controller's velocity demand becomes a valve command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub enum Compensator {
     /// u_v = ū / Ĝ with Ĝ from (3.39) and the secant gain of the flow curve.
     #[default]
@@ -96,6 +97,7 @@ fn default_error_unit() -> f64 {
 /// velocity gains in m/s per unit input, errors in m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub enum ControllerConfig {
     /// Piecewise-constant valve command [[t_s, u], …].
     OpenLoop { command: Vec<(f64, f64)> },

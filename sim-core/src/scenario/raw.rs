@@ -7,11 +7,13 @@ use serde::Deserialize;
 use serde_json::Value;
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawScenario {
     pub schema: String,
     pub axis: RawAxis,
     /// Kept as JSON and parsed as `ControllerConfig` under the path `controller`.
+    #[cfg_attr(feature = "schema", schema(value_type = crate::control::ControllerConfig))]
     pub controller: Value,
     pub reference: RawReference,
     #[serde(default)]
@@ -21,6 +23,7 @@ pub struct RawScenario {
 }
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawAxis {
     pub valve: RawValve,
@@ -38,6 +41,7 @@ pub struct RawAxis {
 }
 
 #[derive(Debug, Default, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawValve {
     pub catalog_id: Option<String>,
@@ -50,6 +54,7 @@ pub struct RawValve {
 }
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawDynamics {
     pub omega1_rad_s: f64,
@@ -62,6 +67,7 @@ pub struct RawDynamics {
 }
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawCylinder {
     pub area_a_m2: Option<f64>,
@@ -77,6 +83,7 @@ pub struct RawCylinder {
 }
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawLoad {
     pub kind: String,
@@ -93,6 +100,7 @@ pub struct RawLoad {
 }
 
 #[derive(Debug, Default, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawFriction {
     pub viscous_ns_m: Option<f64>,
@@ -103,6 +111,7 @@ pub struct RawFriction {
 }
 
 #[derive(Debug, Default, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawFluid {
     pub beta_fluid_pa: Option<f64>,
@@ -111,6 +120,7 @@ pub struct RawFluid {
 }
 
 #[derive(Debug, Default, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawLeakage {
     pub cross_port_m3_s_pa: Option<f64>,
@@ -119,6 +129,7 @@ pub struct RawLeakage {
 }
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawSupply {
     pub kind: String,
@@ -135,6 +146,7 @@ pub struct RawSupply {
 }
 
 #[derive(Debug, Default, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawSensors {
     pub position_resolution_m: Option<f64>,
@@ -145,6 +157,7 @@ pub struct RawSensors {
 }
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawReference {
     pub kind: String,
@@ -155,6 +168,7 @@ pub struct RawReference {
 }
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawSegment {
     #[serde(rename = "type")]
@@ -167,6 +181,7 @@ pub struct RawSegment {
 }
 
 #[derive(Debug, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawEvent {
     pub t_s: f64,
@@ -181,6 +196,7 @@ pub struct RawEvent {
 }
 
 #[derive(Debug, Default, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawSim {
     pub duration_s: Option<f64>,
