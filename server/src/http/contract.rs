@@ -22,6 +22,7 @@ const ERROR_REF: &str = "#/components/schemas/ErrorBody";
 /// `with_token`: the server requires `--token` (adds 401).
 pub fn finish(openapi: utoipa::openapi::OpenApi, with_token: bool) -> utoipa::openapi::OpenApi {
     let mut doc = serde_json::to_value(&openapi).unwrap_or_default();
+    bound_integers(&mut doc);
     if let Some(paths) = doc.get_mut("paths").and_then(Value::as_object_mut) {
         for (path, item) in paths.iter_mut() {
             document_path(path, item, with_token);
@@ -43,6 +44,34 @@ fn document_path(path: &str, item: &mut Value, with_token: bool) {
                 add_response(op, status, why);
             }
         }
+    }
+}
+
+/// utoipa states an integer's format but not its range; the parsers refuse
+/// what does not fit the Rust type, so say so (`i64` bounds for 64-bit
+/// integers and those without a format, `i32` bounds for 32-bit ones:
+/// conservative for `u32` and `u64`).
+fn bound_integers(v: &mut Value) {
+    match v {
+        Value::Object(map) => {
+            let integer = match map.get("type") {
+                Some(Value::String(t)) => t == "integer",
+                Some(Value::Array(ts)) => ts.iter().any(|t| t == "integer"),
+                _ => false,
+            };
+            let range = match map.get("format").and_then(Value::as_str) {
+                Some("int32") => Some((i32::MIN.into(), i32::MAX.into())),
+                _ if integer => Some((i64::MIN, i64::MAX)),
+                _ => None,
+            };
+            if let Some((lo, hi)) = range {
+                map.entry("minimum").or_insert_with(|| lo.into());
+                map.entry("maximum").or_insert_with(|| hi.into());
+            }
+            map.values_mut().for_each(bound_integers);
+        }
+        Value::Array(items) => items.iter_mut().for_each(bound_integers),
+        _ => {}
     }
 }
 

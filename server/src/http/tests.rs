@@ -540,6 +540,15 @@ async fn openapi_documents_rejections_and_the_typed_scenario() {
             .all(|f| raw["required"].as_array().unwrap().contains(&json!(f))),
         "{raw}"
     );
+    let simulate = doc["paths"]["/api/v1/simulate"]["post"]["parameters"]
+        .as_array()
+        .unwrap();
+    let decimate = simulate.iter().find(|p| p["name"] == "decimate").unwrap();
+    assert_eq!(
+        decimate["schema"]["maximum"],
+        json!(i64::MAX),
+        "a usize that parses"
+    );
     let bode_query = &doc["paths"]["/api/v1/sessions/{id}/bode"]["get"]["parameters"];
     assert!(
         bode_query
