@@ -31,7 +31,7 @@ pub struct CheckResult {
 
 /// Check a scenario document (validation, program, limits) without running it.
 #[utoipa::path(post, path = "/scenario/check", tag = "simulate",
-    request_body(content = Object, description = "scenario document (docs/scenario.md)"),
+    request_body(content = serde_json::Value, description = "any JSON value: the answer says whether it is a valid scenario (schema: RawScenario, `/api/v1/schema/scenario.json`; docs/scenario.md)"),
     responses((status = 200, body = CheckResult), (status = 400, body = ErrorBody)))]
 pub async fn check(
     State(state): State<AppState>,

@@ -90,7 +90,8 @@ pub async fn user_valves(State(state): State<AppState>) -> Json<Value> {
 /// data-sheet form of docs/catalog.md, or full entries as exported), or CSV
 /// with `Content-Type: text/csv`. All or nothing; errors name the field.
 #[utoipa::path(post, path = "/catalog/user-valves", tag = "catalog",
-    request_body(content = String, description = "JSON or CSV (docs/catalog.md, user valves)"),
+    request_body(description = "JSON or CSV (docs/catalog.md, user valves)",
+        content((serde_json::Value = "application/json"), (String = "text/csv"))),
     responses((status = 201, body = Vec<String>, description = "ids added"),
               (status = 422, body = ErrorBody)))]
 pub async fn add_user_valves(

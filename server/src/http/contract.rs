@@ -18,19 +18,17 @@ pub const SCENARIO_SCHEMA_PATH: &str = "/api/v1/schema/scenario.json";
 const SCHEMA_MEDIA_TYPE: &str = "application/schema+json";
 const ERROR_REF: &str = "#/components/schemas/ErrorBody";
 
-/// The generated document with every extractor rejection documented;
-/// `with_token`: the server requires `--token` (adds 401).
-pub fn finish(openapi: utoipa::openapi::OpenApi, with_token: bool) -> utoipa::openapi::OpenApi {
-    let mut doc = serde_json::to_value(&openapi).unwrap_or_default();
+/// The generated document with every extractor rejection documented, as
+/// served; `with_token`: the server requires `--token` (adds 401).
+pub fn finish(openapi: &utoipa::openapi::OpenApi, with_token: bool) -> Value {
+    let mut doc = serde_json::to_value(openapi).unwrap_or_default();
     bound_integers(&mut doc);
     if let Some(paths) = doc.get_mut("paths").and_then(Value::as_object_mut) {
         for (path, item) in paths.iter_mut() {
             document_path(path, item, with_token);
         }
     }
-    // The patched value came from this type and only gained responses of
-    // the same shape, so it reads back; the original is the fallback.
-    serde_json::from_value(doc).unwrap_or(openapi)
+    doc
 }
 
 fn document_path(path: &str, item: &mut Value, with_token: bool) {

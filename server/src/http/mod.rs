@@ -54,8 +54,9 @@ pub fn app(state: AppState) -> Router {
         .routes(routes!(healthz))
         .nest("/api/v1", api_routes())
         .split_for_parts();
-    let openapi = contract::finish(openapi, state.config.token.is_some());
-    let docs = SwaggerUi::new("/api/v1/docs").url("/api/v1/openapi.json", openapi);
+    let openapi = contract::finish(&openapi, state.config.token.is_some());
+    let docs = SwaggerUi::new("/api/v1/docs")
+        .external_urls_from_iter_unchecked([("/api/v1/openapi.json", openapi)]);
     let limits = &state.config.limits;
     let mut router = Router::new()
         .merge(api)
