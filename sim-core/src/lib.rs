@@ -9,6 +9,7 @@
 pub mod control;
 pub mod error;
 pub mod estimators;
+pub mod identify;
 pub mod linear;
 pub mod measured;
 pub mod metrics;

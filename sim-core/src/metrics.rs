@@ -139,6 +139,18 @@ impl MetricsAccumulator {
             dwells.extend(program.dwells().into_iter().map(shift));
             moves.extend(program.moves().into_iter().map(shift));
         }
+        Self::from_windows(moves, dwells, cycle_start_s, period_s, band_m)
+    }
+
+    /// Windows given directly (a measured trace's moves and dwells, found
+    /// in its reference; issue #12), times relative to `cycle_start_s`.
+    pub fn from_windows(
+        moves: Vec<Window>,
+        dwells: Vec<Window>,
+        cycle_start_s: f64,
+        period_s: f64,
+        band_m: f64,
+    ) -> Self {
         Self {
             t0: cycle_start_s,
             period: period_s,

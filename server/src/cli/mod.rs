@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 
 mod analyze;
 mod catalog;
+mod identify;
 mod import;
 mod serve;
 mod simulate;
@@ -53,6 +54,11 @@ pub enum Command {
     Tune(tune::TuneArgs),
     /// Import a measured trace (CSV/JSON) and print the import report (JSON).
     Import(import::ImportArgs),
+    /// Identify the twin's uncertain parameters from a measured trace; prints
+    /// the estimates and the calibrated scenario (JSON).
+    Identify(identify::IdentifyArgs),
+    /// Replay the twin against a measured trace; prints metrics and fit (JSON).
+    Compare(identify::CompareArgs),
 }
 
 /// How a command failed, mapped onto the documented exit codes.
@@ -123,6 +129,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Catalog(cmd) => catalog::run(cmd),
         Command::Tune(args) => tune::run(args),
         Command::Import(args) => import::run(args),
+        Command::Identify(args) => identify::run(args),
+        Command::Compare(args) => identify::compare(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
