@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 
 mod analyze;
 mod catalog;
+mod excite;
 mod identify;
 mod import;
 mod serve;
@@ -59,6 +60,8 @@ pub enum Command {
     Identify(identify::IdentifyArgs),
     /// Replay the twin against a measured trace; prints metrics and fit (JSON).
     Compare(identify::CompareArgs),
+    /// The open-loop identification experiment for an axis (JSON, CSV step table or IEC 61131-3).
+    Excite(excite::ExciteArgs),
 }
 
 /// How a command failed, mapped onto the documented exit codes.
@@ -131,6 +134,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Import(args) => import::run(args),
         Command::Identify(args) => identify::run(args),
         Command::Compare(args) => identify::compare(args),
+        Command::Excite(args) => excite::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
