@@ -129,6 +129,14 @@ pub fn float(name: &'static str, doc: &str) -> Var {
     }
 }
 
+/// A float state variable that starts at zero (and is zeroed by RESET).
+pub fn zeroed(name: &'static str, doc: &str) -> Var {
+    Var {
+        init: Some(Init::Float(0.0)),
+        ..float(name, doc)
+    }
+}
+
 /// A float constant.
 pub fn constant(name: &'static str, v: f64, doc: &str) -> Var {
     Var {

@@ -5,7 +5,7 @@
 //! controller with `compensator: "agc"` (control/homogeneous.rs, law.rs,
 //! agc.rs, flow.rs), in the same operation order.
 
-use super::{Block, Init, Precision, Section, Ty, Var, boolean, constant, float};
+use super::{Block, Init, Precision, Section, Ty, Var, boolean, constant, float, zeroed};
 use crate::sheet::Sheet;
 
 /// Name of the function block.
@@ -134,14 +134,8 @@ fn constants(s: &Sheet) -> Vec<Var> {
 
 fn state() -> Vec<Var> {
     vec![
-        Var {
-            init: Some(Init::Float(0.0)),
-            ..float("INTEG", "switching integral of <e>^GAMMA_I, m*s")
-        },
-        Var {
-            init: Some(Init::Float(0.0)),
-            ..float("SAT_PREV", "sign of last call's saturation (0 if none), 1")
-        },
+        zeroed("INTEG", "switching integral of <e>^GAMMA_I, m*s"),
+        zeroed("SAT_PREV", "sign of last call's saturation (0 if none), 1"),
     ]
 }
 

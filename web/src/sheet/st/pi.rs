@@ -7,7 +7,7 @@
 
 use sim_core::control::ControllerConfig;
 
-use super::{Block, Init, Precision, Section, Var, boolean, constant, float};
+use super::{Block, Precision, Section, Var, boolean, constant, float, zeroed};
 use crate::sheet::Sheet;
 
 /// Name of the function block.
@@ -140,14 +140,8 @@ fn constants(p: &PiParams, t_s: f64) -> Vec<Var> {
 
 fn state() -> Vec<Var> {
     vec![
-        Var {
-            init: Some(Init::Float(0.0)),
-            ..float("INTEG", "switching integral of E, m*s")
-        },
-        Var {
-            init: Some(Init::Float(0.0)),
-            ..float("SAT_PREV", "sign of last call's saturation (0 if none), 1")
-        },
+        zeroed("INTEG", "switching integral of E, m*s"),
+        zeroed("SAT_PREV", "sign of last call's saturation (0 if none), 1"),
     ]
 }
 
