@@ -274,3 +274,86 @@ fn calibration_restores_the_msta_on_axis3_tc3_with_kva_15_percent_off() {
         "calibrated {after} vs ideal {ideal}"
     );
 }
+
+/// A short open-loop trace (2.5 s: ±30 % steps with holds) from a plant
+/// with K_vA 15 % low: small enough for tests of the procedure.
+fn short_trace(sc: &Scenario) -> MeasuredTrace {
+    let truth = plant_with(&sc.plant, &[(Param::KvaScale, 0.85)]);
+    let hold = |u: f64, duration_s: f64| Piece::Hold { u, duration_s };
+    let program = Program {
+        pieces: vec![
+            hold(0.0, 0.3),
+            hold(0.3, 0.6),
+            hold(0.0, 0.3),
+            hold(-0.3, 0.6),
+            hold(0.0, 0.3),
+            hold(0.3, 0.4),
+        ],
+        ..standard_program(&sc.plant)
+    };
+    let samples = machine_run(sc, &program, &truth, 0.0);
+    synthetic_measurement(&samples, &SENSORS, false)
+}
+
+/// Issue #12, bad input: "a fit that does not converge says so and changes
+/// nothing". One residual evaluation of patience is too little for LM to
+/// finish; the result must say so and keep every data-sheet value.
+#[test]
+fn a_fit_that_does_not_converge_changes_nothing_and_says_so() {
+    let sc = axis3();
+    let options = IdentifyOptions {
+        params: vec![Param::KvaScale, Param::CoulombN],
+        patience: 1,
+    };
+    let id = identify(&sc, &[short_trace(&sc)], &[], &options).unwrap();
+    assert!(!id.converged, "{}", id.termination);
+    assert_eq!(
+        id.plant, sc.plant,
+        "the calibrated plant is the data sheet's"
+    );
+    assert_eq!(id.cost_after, id.cost_before);
+    for e in &id.estimates {
+        assert_eq!(e.value, e.nominal, "{e:?}");
+        assert!(!e.identifiable && e.std.is_none(), "{e:?}");
+        assert_eq!(e.reason.as_deref(), Some("the fit did not converge"));
+    }
+    let doc = presets::scenario_document("axis3_tc3").unwrap();
+    assert_eq!(
+        sim_core::identify::document::calibrated_document(&doc, &id),
+        doc
+    );
+}
+
+/// The REST job's hooks: every replay ticks the progress, and a cancelled
+/// identification stops with `Cancelled` (not a replay failure).
+#[test]
+fn identification_reports_progress_and_stops_when_cancelled() {
+    use sim_core::identify::identify_with_progress;
+    use sim_core::tuning::Progress;
+    let sc = axis3();
+    let trace = short_trace(&sc);
+    // Regression: with the plain default patience (6 · (1 + 1) evaluations)
+    // this one-parameter fit stopped with LostPatience.
+    let options = IdentifyOptions::for_params(vec![Param::KvaScale]);
+    let progress = Progress::new();
+    let id = identify_with_progress(&sc, std::slice::from_ref(&trace), &[], &options, &progress)
+        .unwrap();
+    let snap = progress.snapshot();
+    eprintln!(
+        "progress {}/{} replays, twin_runs {}",
+        snap.done, snap.total, id.twin_runs
+    );
+    assert!(id.converged, "{}", id.termination);
+    let k = id.estimates[0].value;
+    assert!((k - 0.85).abs() < 0.01, "K_vA scale {k} for a true 0.85");
+    assert!(snap.done >= 3 && snap.total >= snap.done / 2, "{snap:?}");
+    let cancelled = Progress::new();
+    cancelled.cancel();
+    let out = identify_with_progress(&sc, &[trace], &[], &options, &cancelled);
+    assert!(
+        matches!(out, Err(sim_core::SimError::Cancelled { .. })),
+        "{:?}",
+        out.map(|i| i.termination)
+    );
+    assert_eq!(cancelled.snapshot().done, 0, "no replay after cancel");
+}

@@ -89,10 +89,7 @@ pub fn run(args: IdentifyArgs) -> Result<(), CliError> {
         Some(p) => vec![read_measurement(p, &args.measurement)?.trace],
         None => Vec::new(),
     };
-    let options = IdentifyOptions {
-        params,
-        ..Default::default()
-    };
+    let options = IdentifyOptions::for_params(params);
     let id =
         identify(&sc, std::slice::from_ref(&data.trace), &holdout, &options).map_err(sim_error)?;
     let calibrated = if id.converged {

@@ -16,6 +16,7 @@ use crate::measured::MeasuredTrace;
 use crate::params::PlantParams;
 use crate::scenario::Scenario;
 use crate::sim::Sample;
+use crate::tuning::Progress;
 
 /// One uniformly sampled experiment; samples `[0, fit_end)` enter the fit.
 #[derive(Debug, Clone)]
@@ -114,6 +115,9 @@ pub struct TwinProblem<'a> {
     pub z: Vec<f64>,
     /// Residuals at `z` (None: a replay failed there).
     pub residuals: Option<Vec<f64>>,
+    /// One tick per replay of the experiments; once cancelled, every
+    /// residual evaluation fails, so the solver stops at its next step.
+    pub progress: Progress,
 }
 
 impl<'a> TwinProblem<'a> {
@@ -146,7 +150,12 @@ impl<'a> TwinProblem<'a> {
 
     /// Weighted residual vector at internal point `z`.
     pub fn residuals_at(&self, z: &[f64]) -> Option<Vec<f64>> {
-        let twins = self.twins(&self.values_at(z))?;
+        if self.progress.is_cancelled() {
+            return None;
+        }
+        let twins = self.twins(&self.values_at(z));
+        self.progress.tick();
+        let twins = twins?;
         let mut out = Vec::with_capacity(
             self.experiments
                 .iter()

@@ -33,6 +33,7 @@ use crate::error::SimError;
 use crate::measured::MeasuredTrace;
 use crate::params::PlantParams;
 use crate::scenario::Scenario;
+use crate::tuning::Progress;
 use fit::{Experiment, TwinProblem};
 use params::{Param, plant_with};
 use replay::{ReplayInputs, SignalFit, replay};
@@ -65,8 +66,28 @@ impl Default for IdentifyOptions {
     }
 }
 
+/// Fewest residual evaluations an LM run is allowed (see
+/// [`IdentifyOptions::for_params`]).
+pub const MIN_EVALUATIONS: usize = 40;
+
+impl IdentifyOptions {
+    /// Options for `params` with a patience of at least 6 and at least
+    /// [`MIN_EVALUATIONS`] residual evaluations: LM's budget is
+    /// patience · (n + 1), so the default 6 left a one-parameter fit 12
+    /// evaluations, too few to converge even on clean data (a 2.5 s K_vA
+    /// fit needs about 25).
+    pub fn for_params(params: Vec<Param>) -> Self {
+        let n = params.len();
+        Self {
+            params,
+            patience: 6usize.max(MIN_EVALUATIONS.div_ceil(n + 1)),
+        }
+    }
+}
+
 /// One parameter's result.
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Estimate {
     pub param: Param,
     /// Data-sheet value (1 for scales).
@@ -83,6 +104,7 @@ pub struct Estimate {
 
 /// The result of an identification.
 #[derive(Debug, Clone, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Identification {
     pub converged: bool,
     pub termination: String,
@@ -115,6 +137,42 @@ pub fn identify(
     holdout: &[MeasuredTrace],
     options: &IdentifyOptions,
 ) -> Result<Identification, SimError> {
+    identify_with_progress(scenario, fit, holdout, options, &Progress::new())
+}
+
+/// [`identify`] reporting one tick per replay of the experiments (the
+/// total announced is an estimate: LM usually stops before its budget) and
+/// stopping with [`SimError::Cancelled`] once `progress` is cancelled.
+pub fn identify_with_progress(
+    scenario: &Scenario,
+    fit: &[MeasuredTrace],
+    holdout: &[MeasuredTrace],
+    options: &IdentifyOptions,
+    progress: &Progress,
+) -> Result<Identification, SimError> {
+    // A cancelled run fails its replays; report the cancellation, not them.
+    let out = identify_inner(scenario, fit, holdout, options, progress);
+    if progress.is_cancelled() {
+        return Err(SimError::Cancelled { t_s: 0.0 });
+    }
+    out
+}
+
+/// Replays one LM solve over `n` free parameters is expected to take:
+/// twice its patience budget of residual evaluations (the Jacobians'
+/// replays come on top of them; about 160 replays for ten parameters in
+/// the synthetic axis-3 test) and the final judgement (1 + n).
+fn solve_estimate(n: usize, patience: usize) -> usize {
+    2 * patience.max(1) * (n + 1) + 1 + n
+}
+
+fn identify_inner(
+    scenario: &Scenario,
+    fit: &[MeasuredTrace],
+    holdout: &[MeasuredTrace],
+    options: &IdentifyOptions,
+    progress: &Progress,
+) -> Result<Identification, SimError> {
     let experiments = experiments(fit, holdout)?;
     let base = scenario.plant.clone();
     let drive = DriveModel::from_plant(&base);
@@ -127,7 +185,10 @@ pub fn identify(
         fixed: Vec::new(),
         z: Vec::new(),
         residuals: None,
+        progress: progress.clone(),
     };
+    let n = problem.free.len();
+    progress.add_total(1 + n + solve_estimate(n, options.patience));
     let z0: Vec<f64> = problem
         .free
         .iter()
@@ -153,6 +214,7 @@ pub fn identify(
         if !late.is_empty() {
             flags.extend(late.iter().cloned());
             hold(&mut problem, &late);
+            progress.add_total(solve_estimate(problem.free.len(), options.patience));
             outcome = solve(&mut problem, options, &mut runs);
         }
     }
@@ -332,6 +394,7 @@ fn placeholder<'a>(p: &TwinProblem<'a>) -> TwinProblem<'a> {
         fixed: Vec::new(),
         z: Vec::new(),
         residuals: None,
+        progress: p.progress.clone(),
     }
 }
 

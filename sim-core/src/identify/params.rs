@@ -9,6 +9,7 @@ use crate::params::{FlowCurve, LoadParams, PlantParams};
 
 /// One identifiable parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Param {
     /// Correction factor of K_vA (P→A and A→T edges): scales the flow

@@ -18,6 +18,7 @@ use crate::sim::Sample;
 
 /// How the twin is driven.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum ReplayMode {
     /// The measured command drives the valve (open-loop experiments).
@@ -242,6 +243,7 @@ pub fn metrics_of(samples: &[Sample], period_s: f64) -> Metrics {
 
 /// Fit of one signal: residual = measured − twin.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct SignalFit {
     pub signal: &'static str,
     /// rms(residual) / std(measured) (0 = perfect; 1 = no better than the mean).
@@ -298,6 +300,7 @@ fn fit_of(signal: &'static str, measured: &[f64], res: &[f64]) -> SignalFit {
 
 /// Twin against machine: both traces, their metrics and the fit.
 #[derive(Debug, Clone, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Comparison {
     pub mode: ReplayMode,
     pub period_s: f64,
