@@ -2,6 +2,7 @@
 //! tasks (issue #5), and the CLI commands.
 
 pub mod axis_check;
+pub mod calibration;
 pub mod cancel;
 pub mod cli;
 pub mod config;

@@ -18,10 +18,12 @@ use utoipa::{IntoParams, ToSchema};
 use super::error::{ApiError, ErrorBody};
 use super::extract::{ApiPath, ApiQuery};
 use super::simulate::batch;
+use crate::jobs::JobStatus;
 use crate::sessions;
 use crate::state::AppState;
 use crate::store::NewLogEntry;
 use crate::store::measurements::{self, MeasurementInfo};
+use sim_core::tuning::Progress;
 
 /// Largest accepted upload: a 10⁶-row, eight-column PLC trend is ~60 MB.
 pub const MAX_UPLOAD_BYTES: usize = 96 * 1024 * 1024;
@@ -93,14 +95,7 @@ pub async fn create(
 ) -> Result<(StatusCode, Json<ImportedView>), ApiError> {
     sessions::get(&state, &id).await?;
     let options = import_options(&q)?;
-    let name = q.name.clone().unwrap_or_default();
-    if name.len() > MAX_NAME {
-        return Err(ApiError::bad_request(
-            "invalid_query",
-            format!("name is longer than {MAX_NAME} bytes"),
-        )
-        .field("name"));
-    }
+    let name = checked_name(q.name.as_deref())?;
     let imported = parse(&state, body, options).await?;
     let info = store(&state, &id, name, q.map, imported).await?;
     Ok((
@@ -130,6 +125,63 @@ fn import_options(q: &ImportQuery) -> Result<ImportOptions, ApiError> {
         }
     };
     Ok(options)
+}
+
+/// Import in the background with progress (issue #12: big files): the
+/// upload is read, then parsed on the blocking pool under a batch slot;
+/// `progress` counts the file's bytes parsed. Poll
+/// `GET /api/v1/tuning/jobs/{jid}`; the result is `{measurement}` as for
+/// the direct import, and a refusal fails the job with the row and column.
+#[utoipa::path(post, path = "/sessions/{id}/measurements/jobs", tag = "measurements",
+    params(("id" = String, Path, description = "session id"), ImportQuery),
+    request_body(content = String, content_type = "text/csv", description = "the file as written by the PLC / scope / logger (CSV or JSON)"),
+    responses((status = 202, body = JobStatus, description = "import started; poll GET /api/v1/tuning/jobs/{jid}"),
+              (status = 400, body = ErrorBody, description = "bad mapping or query"),
+              (status = 404, body = ErrorBody),
+              (status = 413, body = ErrorBody, description = "file too large"),
+              (status = 429, body = ErrorBody)))]
+pub async fn create_job(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+    ApiQuery(q): ApiQuery<ImportQuery>,
+    body: Bytes,
+) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
+    sessions::get(&state, &id).await?;
+    let options = import_options(&q)?;
+    let name = checked_name(q.name.as_deref())?;
+    let map = q.map;
+    let work = move |progress: &Progress| {
+        progress.add_total(body.len());
+        let mut seen = 0;
+        let imported = trace_import::import(&body, &options, &mut |p| {
+            progress.advance(p.bytes_read.saturating_sub(seen));
+            seen = seen.max(p.bytes_read);
+        })
+        .map_err(|e| e.to_string())?;
+        progress.advance(body.len().saturating_sub(seen));
+        Ok(imported)
+    };
+    let st = state.clone();
+    let sid = id.clone();
+    let after = move |_job: String, imported: trace_import::Imported| async move {
+        let info = store(&st, &sid, name, map, imported)
+            .await
+            .map_err(|e| e.body.message)?;
+        serde_json::to_value(ImportedView { measurement: info }).map_err(|e| e.to_string())
+    };
+    super::identification::spawn_job(&state, "import", Some(id), work, after)
+}
+
+fn checked_name(name: Option<&str>) -> Result<String, ApiError> {
+    let name = name.unwrap_or_default().to_string();
+    if name.len() > MAX_NAME {
+        return Err(ApiError::bad_request(
+            "invalid_query",
+            format!("name is longer than {MAX_NAME} bytes"),
+        )
+        .field("name"));
+    }
+    Ok(name)
 }
 
 /// Parse on the blocking pool (10⁶ rows take about a second).

@@ -9,6 +9,9 @@ mod catalog;
 pub mod contract;
 pub mod error;
 pub mod extract;
+mod identification;
+#[cfg(test)]
+mod identification_tests;
 mod measurements;
 #[cfg(test)]
 mod measurements_tests;
@@ -121,6 +124,20 @@ fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(tuning::create_for_session))
         .routes(routes!(contract::scenario_schema))
         .merge(measurement_routes())
+        .merge(identification_routes())
+}
+
+/// Issue #12: the twin against stored measurements, identification jobs
+/// and the calibration (a version of the session's axis).
+fn identification_routes() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(identification::compare))
+        .routes(routes!(identification::identify))
+        .routes(routes!(
+            identification::calibration_get,
+            identification::calibration_accept,
+            identification::calibration_revert
+        ))
 }
 
 /// Issue #12 routes; imports carry whole PLC trends, so their body limit is
@@ -129,6 +146,7 @@ fn measurement_routes() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
         .routes(routes!(measurements::create, measurements::list))
         .routes(routes!(measurements::get))
+        .routes(routes!(measurements::create_job))
         .layer(DefaultBodyLimit::max(measurements::MAX_UPLOAD_BYTES))
 }
 

@@ -46,7 +46,12 @@ impl Progress {
 
     /// One run finished.
     pub fn tick(&self) {
-        self.inner.done.fetch_add(1, Ordering::Relaxed);
+        self.advance(1);
+    }
+
+    /// `n` units of work finished (e.g. bytes of an import).
+    pub fn advance(&self, n: usize) {
+        self.inner.done.fetch_add(n, Ordering::Relaxed);
     }
 
     /// Ask the job to stop; runs already started finish, no new ones start.

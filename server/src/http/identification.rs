@@ -1,0 +1,527 @@
+//! Twin against machine, identification and calibration over REST
+//! (issue #12), mirroring `hydrotune compare` and `hydrotune identify` on a
+//! session's axis and its stored measurements:
+//!
+//! - `GET  /sessions/{id}/measurements/{mid}/compare`: the session's twin
+//!   replayed against the trace; metrics, fits and the overlay
+//!   (measured, twin, residual per signal), decimated.
+//! - `POST /sessions/{id}/identifications`: a background job (same table,
+//!   batch slots, progress and cancellation as the tuning jobs; poll and
+//!   cancel at `/tuning/jobs/{jid}`) whose result is logged as an
+//!   `identification` entry before the job reports `done`.
+//! - `GET/POST/DELETE /sessions/{id}/calibration`: the calibration in
+//!   force; accept a logged identification as a new version of the axis;
+//!   revert to the axis before it (`crate::calibration`).
+
+use std::future::Future;
+
+use axum::Json;
+use axum::extract::State;
+use axum::http::StatusCode;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use sim_core::identify::params::Param;
+use sim_core::identify::replay::{self, Comparison};
+use sim_core::identify::{IdentifyOptions, document, identify_with_progress};
+use sim_core::measured::MeasuredTrace;
+use sim_core::tuning::Progress;
+use sim_core::{Sample, SimError};
+use utoipa::{IntoParams, ToSchema};
+
+use super::error::{ApiError, ErrorBody};
+use super::extract::{ApiJson, ApiPath, ApiQuery};
+use super::measurements::load;
+use super::sessions::{SessionView, view};
+use super::simulate::{batch, validated_for_batch};
+use crate::calibration::{self, CalibrationInfo, MeasurementRef};
+use crate::jobs::{Job, JobStatus};
+use crate::sessions;
+use crate::state::AppState;
+use crate::store::measurements::MeasurementInfo;
+use crate::store::{LogOrder, SessionRecord};
+
+/// Default and largest number of overlay points.
+const DEFAULT_POINTS: usize = 5_000;
+const MAX_POINTS: usize = 200_000;
+/// Most traces one identification fits (and, separately, holds out).
+pub const MAX_TRACES: usize = 4;
+/// Most samples (all traces together) one identification replays: each of
+/// its ~160 twin runs replays them all, so this bounds its CPU time
+/// (~1.3 µs a sample: about 40 s of CPU for ten parameters at the limit).
+pub const MAX_IDENTIFY_SAMPLES: usize = 200_000;
+
+/// Query of the comparison.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct CompareQuery {
+    /// At most this many overlay points (every n-th sample; default 5000, max 200000).
+    pub max_points: Option<usize>,
+}
+
+/// One signal of the overlay: measured, twin and residual (measured − twin), SI.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct OverlaySignal {
+    /// `x_m`, `p_a_pa`, `p_b_pa`, `p_s_pa`, `x_v` or (closed loop) `u`.
+    pub signal: String,
+    pub measured: Vec<f64>,
+    pub twin: Vec<f64>,
+    pub residual: Vec<f64>,
+}
+
+/// Twin against machine for one stored measurement.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct CompareView {
+    pub measurement: MeasurementInfo,
+    /// Mode, period, SPEC §6 metrics of both traces (closed loop) and the fit per signal.
+    pub comparison: Comparison,
+    /// Keep-every-n of the uniform (resampled) trace used for the overlay.
+    pub every: usize,
+    /// Time of the overlay points, s.
+    pub t_s: Vec<f64>,
+    /// Measured reference (closed loop), m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub x_ref_m: Option<Vec<f64>>,
+    /// Measured valve command (normalised).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub u: Option<Vec<f64>>,
+    pub signals: Vec<OverlaySignal>,
+    /// The session's calibration in force (null: data-sheet twin).
+    pub calibration: Option<CalibrationInfo>,
+}
+
+/// The session's twin replayed against a stored measurement.
+#[utoipa::path(get, path = "/sessions/{id}/measurements/{mid}/compare", tag = "measurements",
+    params(("id" = String, Path, description = "session id"), ("mid" = i64, Path, description = "measurement id"), CompareQuery),
+    responses((status = 200, body = CompareView), (status = 404, body = ErrorBody),
+              (status = 422, body = ErrorBody, description = "the session's scenario is invalid, the trace too long (--max-sim-steps), or the replay diverged"),
+              (status = 429, body = ErrorBody)))]
+pub async fn compare(
+    State(state): State<AppState>,
+    ApiPath((id, mid)): ApiPath<(String, i64)>,
+    ApiQuery(q): ApiQuery<CompareQuery>,
+) -> Result<Json<CompareView>, ApiError> {
+    let rec = sessions::get(&state, &id).await?;
+    let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
+    let (info, trace) = load(&state, &id, mid).await?;
+    check_samples(
+        trace.len(),
+        state.config.limits.max_sim_steps,
+        "measurement",
+    )?;
+    let cmp = batch(&state, move || {
+        replay::compare(&scenario, &trace).map_err(|e| e.to_string())
+    })
+    .await?;
+    let max = q.max_points.unwrap_or(DEFAULT_POINTS).clamp(2, MAX_POINTS);
+    let calibration = calibration_in_force(&state, &rec).await?;
+    Ok(Json(overlay(info, cmp, max, calibration)))
+}
+
+fn check_samples(n: usize, max: usize, field: &str) -> Result<(), ApiError> {
+    if n <= max {
+        return Ok(());
+    }
+    Err(ApiError::unprocessable(
+        "limit_exceeded",
+        format!("{n} samples to replay; the server replays at most {max} (--max-sim-steps / identification limit)"),
+    )
+    .field(field))
+}
+
+fn overlay(
+    measurement: MeasurementInfo,
+    cmp: Comparison,
+    max: usize,
+    calibration: Option<CalibrationInfo>,
+) -> CompareView {
+    let m = &cmp.measured;
+    let every = m.len().div_ceil(max).max(1);
+    let pick = |v: &[f64]| v.iter().step_by(every).copied().collect::<Vec<f64>>();
+    let twin_of = |f: fn(&Sample) -> f64| cmp.twin.iter().map(f).collect::<Vec<f64>>();
+    let mut signals = Vec::new();
+    let mut add = |name: &str, measured: Option<&Vec<f64>>, twin: Vec<f64>| {
+        let Some(measured) = measured else { return };
+        let residual: Vec<f64> = measured.iter().zip(&twin).map(|(a, b)| a - b).collect();
+        signals.push(OverlaySignal {
+            signal: name.into(),
+            measured: pick(measured),
+            twin: pick(&twin),
+            residual: pick(&residual),
+        });
+    };
+    add("x_m", Some(&m.x_m), twin_of(|s| s.x_m));
+    add("p_a_pa", m.p_a_pa.as_ref(), twin_of(|s| s.p_a_pa));
+    add("p_b_pa", m.p_b_pa.as_ref(), twin_of(|s| s.p_b_pa));
+    add("p_s_pa", m.p_s_pa.as_ref(), twin_of(|s| s.p_s_pa));
+    add("x_v", m.x_v.as_ref(), twin_of(|s| s.x_v));
+    if cmp.mode == replay::ReplayMode::ClosedLoop {
+        add("u", m.u.as_ref(), twin_of(|s| s.u));
+    }
+    CompareView {
+        measurement,
+        every,
+        t_s: pick(&m.t_s),
+        x_ref_m: m.x_ref_m.as_deref().map(pick),
+        u: m.u.as_deref().map(pick),
+        signals,
+        calibration,
+        comparison: cmp,
+    }
+}
+
+async fn calibration_in_force(
+    state: &AppState,
+    rec: &SessionRecord,
+) -> Result<Option<CalibrationInfo>, ApiError> {
+    let rec = rec.clone();
+    state
+        .store
+        .call(move |conn| {
+            let tx = conn.transaction()?;
+            calibration::in_force(&tx, &rec)
+        })
+        .await
+        .map_err(ApiError::from)
+}
+
+/// Body of `POST /sessions/{id}/identifications`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifyRequest {
+    /// Measurement ids to fit (1–4).
+    pub measurements: Vec<i64>,
+    /// Measurement ids used only to judge the fit (0–4; default none: the
+    /// last 30 % of each fitted trace is held out).
+    #[serde(default)]
+    pub holdout: Vec<i64>,
+    /// Parameters to identify (default all ten).
+    #[serde(default)]
+    pub params: Option<Vec<Param>>,
+}
+
+/// The result of a finished identification job (`result` of its status).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct IdentificationResult {
+    /// Estimates with 1σ and identifiability, fits before/after, termination.
+    pub identification: sim_core::identify::Identification,
+    /// Log seq of the `identification` entry: pass it to `POST …/calibration`.
+    pub log_seq: i64,
+    pub measurements: Vec<MeasurementRef>,
+    pub holdout: Vec<MeasurementRef>,
+    /// The calibrated `axis` section (the current one if the fit did not converge).
+    #[schema(value_type = Object)]
+    pub calibrated_axis: Value,
+}
+
+/// Start an identification of the session's twin from stored measurements.
+#[utoipa::path(post, path = "/sessions/{id}/identifications", tag = "measurements",
+    params(("id" = String, Path, description = "session id")),
+    request_body = IdentifyRequest,
+    responses((status = 202, body = JobStatus, description = "started; poll GET /api/v1/tuning/jobs/{jid} (result: IdentificationResult), cancel with DELETE"),
+              (status = 404, body = ErrorBody, description = "no such session or measurement"),
+              (status = 422, body = ErrorBody), (status = 429, body = ErrorBody)))]
+pub async fn identify(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+    ApiJson(req): ApiJson<IdentifyRequest>,
+) -> Result<(StatusCode, Json<JobStatus>), ApiError> {
+    check_request(&req)?;
+    let rec = sessions::get(&state, &id).await?;
+    let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
+    let (fit, fit_refs) = load_all(&state, &id, &req.measurements).await?;
+    let (held, held_refs) = load_all(&state, &id, &req.holdout).await?;
+    let total: usize = fit.iter().chain(&held).map(MeasuredTrace::len).sum();
+    let limit = MAX_IDENTIFY_SAMPLES.min(state.config.limits.max_sim_steps);
+    check_samples(total, limit, "measurements")?;
+    let options = IdentifyOptions::for_params(
+        req.params
+            .unwrap_or_else(|| sim_core::identify::params::ALL.to_vec()),
+    );
+    let doc = rec.scenario.clone();
+    let work = move |progress: &Progress| {
+        let id = identify_with_progress(&scenario, &fit, &held, &options, progress).map_err(
+            |e| match e {
+                SimError::Cancelled { .. } => "cancelled".to_string(),
+                other => other.to_string(),
+            },
+        )?;
+        let after = if id.converged {
+            document::calibrated_document(&doc, &id)
+        } else {
+            doc.clone()
+        };
+        Ok(Identified {
+            identification: id,
+            axis_before: doc["axis"].clone(),
+            axis_after: after["axis"].clone(),
+        })
+    };
+    let store = state.store.clone();
+    let sid = rec.id.clone();
+    let after = move |job_id: String, out: Identified| {
+        log_identification(store, sid, job_id, out, fit_refs, held_refs)
+    };
+    spawn_job(&state, "identify", Some(rec.id.clone()), work, after)
+}
+
+fn check_request(req: &IdentifyRequest) -> Result<(), ApiError> {
+    let bad = |m: String, f: &str| ApiError::unprocessable("invalid_request", m).field(f);
+    if req.measurements.is_empty() || req.measurements.len() > MAX_TRACES {
+        return Err(bad(
+            format!("must list 1 … {MAX_TRACES} measurement ids"),
+            "measurements",
+        ));
+    }
+    if req.holdout.len() > MAX_TRACES {
+        return Err(bad(
+            format!("at most {MAX_TRACES} measurement ids"),
+            "holdout",
+        ));
+    }
+    if req.params.as_ref().is_some_and(Vec::is_empty) {
+        return Err(bad(
+            "name at least one parameter (or leave it out: all)".into(),
+            "params",
+        ));
+    }
+    Ok(())
+}
+
+async fn load_all(
+    state: &AppState,
+    id: &str,
+    mids: &[i64],
+) -> Result<(Vec<MeasuredTrace>, Vec<MeasurementRef>), ApiError> {
+    let (mut traces, mut refs) = (Vec::new(), Vec::new());
+    for &mid in mids {
+        let (info, trace) = load(state, id, mid).await?;
+        refs.push(MeasurementRef {
+            id: info.id,
+            name: info.name,
+            map: info.map,
+            samples: info.samples,
+            duration_s: trace.duration_s(),
+        });
+        traces.push(trace);
+    }
+    Ok((traces, refs))
+}
+
+/// What the identification job computed.
+struct Identified {
+    identification: sim_core::identify::Identification,
+    axis_before: Value,
+    axis_after: Value,
+}
+
+/// Log the identification (before the job reports `done`) and answer with
+/// its log seq, so the result can be accepted even after the job is gone.
+async fn log_identification(
+    store: crate::store::Store,
+    session_id: String,
+    job_id: String,
+    out: Identified,
+    fit: Vec<MeasurementRef>,
+    held: Vec<MeasurementRef>,
+) -> Result<Value, String> {
+    let identification = serde_json::to_value(&out.identification).map_err(|e| e.to_string())?;
+    let entry = calibration::identification_entry(
+        &job_id,
+        &identification,
+        &fit,
+        &held,
+        &out.axis_before,
+        &out.axis_after,
+    );
+    match store.append_log(session_id.clone(), 0, vec![entry]).await {
+        Ok(true) => {}
+        Ok(false) => return Err("the session was deleted while the job ran".into()),
+        Err(e) => return Err(format!("the result could not be logged: {e}")),
+    }
+    let recent = store
+        .read_log(
+            session_id,
+            0,
+            16,
+            Some(calibration::IDENTIFICATION.into()),
+            LogOrder::NewestFirst,
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    let seq = recent
+        .iter()
+        .find(|e| e.data.get("job").and_then(Value::as_str) == Some(&job_id))
+        .map(|e| e.seq)
+        .ok_or("the logged identification was not found")?;
+    let result = IdentificationResult {
+        identification: out.identification,
+        log_seq: seq,
+        measurements: fit,
+        holdout: held,
+        calibrated_axis: out.axis_after,
+    };
+    serde_json::to_value(&result).map_err(|e| e.to_string())
+}
+
+/// Take a batch slot, register a job and run `work` on the blocking pool;
+/// `after` (given the job id and the work's value) runs before the job
+/// reports `done`, so what it records is there once a client sees `done`.
+pub(super) fn spawn_job<T, W, A, F>(
+    state: &AppState,
+    kind: &'static str,
+    session_id: Option<String>,
+    work: W,
+    after: A,
+) -> Result<(StatusCode, Json<JobStatus>), ApiError>
+where
+    T: Send + 'static,
+    W: FnOnce(&Progress) -> Result<T, String> + Send + 'static,
+    A: FnOnce(String, T) -> F + Send + 'static,
+    F: Future<Output = Result<Value, String>> + Send,
+{
+    let permit = state.batch.clone().try_acquire_owned().map_err(|_| {
+        ApiError::too_busy("all batch-run slots are busy (--max-batch); retry shortly")
+    })?;
+    let job = Job::new(kind, session_id);
+    let id = state.jobs.register(job.clone()).ok_or_else(|| {
+        ApiError::too_busy("the job table is full of running jobs (--max-jobs); retry shortly")
+    })?;
+    let status = job.status(&id);
+    let job_id = id.clone();
+    tokio::spawn(async move {
+        let worker = job.clone();
+        let ran = tokio::task::spawn_blocking(move || {
+            let _permit = permit;
+            work(&worker.progress)
+        })
+        .await;
+        let out = match ran {
+            Ok(Ok(v)) => after(job_id, v).await,
+            Ok(Err(e)) => Err(e),
+            Err(_) => Err(format!("the {kind} job panicked")),
+        };
+        job.finish(out);
+    });
+    Ok((StatusCode::ACCEPTED, Json(status)))
+}
+
+/// The calibration in force (null: the axis is not calibrated).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct CalibrationState {
+    pub calibration: Option<CalibrationInfo>,
+}
+
+/// The session's calibration in force.
+#[utoipa::path(get, path = "/sessions/{id}/calibration", tag = "measurements",
+    params(("id" = String, Path, description = "session id")),
+    responses((status = 200, body = CalibrationState), (status = 404, body = ErrorBody)))]
+pub async fn calibration_get(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+) -> Result<Json<CalibrationState>, ApiError> {
+    let rec = sessions::get(&state, &id).await?;
+    let calibration = calibration_in_force(&state, &rec).await?;
+    Ok(Json(CalibrationState { calibration }))
+}
+
+/// Body of `POST /sessions/{id}/calibration`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AcceptRequest {
+    /// Log seq of the `identification` entry (`log_seq` of the job's result).
+    pub identification: i64,
+    /// Refuse with 409 unless the session is at this revision.
+    pub revision: Option<i64>,
+}
+
+/// A session after its axis changed version.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct CalibratedView {
+    pub session: SessionView,
+    /// The calibration now in force (null after a revert).
+    pub calibration: Option<CalibrationInfo>,
+}
+
+/// Accept a logged identification: the calibrated twin becomes the
+/// session's axis (logged `calibration`; the live simulation restarts).
+#[utoipa::path(post, path = "/sessions/{id}/calibration", tag = "measurements",
+    params(("id" = String, Path, description = "session id")),
+    request_body = AcceptRequest,
+    responses((status = 200, body = CalibratedView), (status = 404, body = ErrorBody, description = "no such session or identification"),
+              (status = 409, body = ErrorBody, description = "not converged, the axis changed since, or revision mismatch")))]
+pub async fn calibration_accept(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+    ApiJson(req): ApiJson<AcceptRequest>,
+) -> Result<Json<CalibratedView>, ApiError> {
+    let st = state.clone();
+    let f: crate::store::sessions::ModifyFn<CalibrationInfo, ApiError> =
+        Box::new(move |tx, rec| {
+            check_revision(rec, req.revision)?;
+            let (mut info, entry) = calibration::accept(tx, rec, req.identification)?;
+            crate::engine::validate(&rec.scenario, st.resolver.as_ref())
+                .map_err(|e| ApiError::scenario(e, "scenario"))?;
+            info.t_ms = crate::store::now_ms();
+            Ok((info, vec![entry]))
+        });
+    let (rec, mut info) = modified(state.store.modify(id, f).await?)?;
+    info.seq = Some(rec.param_set);
+    state.live.stop(&rec.id, "restart: axis calibrated");
+    Ok(Json(CalibratedView {
+        session: view(&state, rec),
+        calibration: Some(info),
+    }))
+}
+
+/// Query of the revert.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct RevertQuery {
+    /// Refuse with 409 unless the session is at this revision.
+    pub revision: Option<i64>,
+}
+
+/// Revert the newest calibration: the axis before it returns (logged
+/// `calibration_reverted`; the live simulation restarts).
+#[utoipa::path(delete, path = "/sessions/{id}/calibration", tag = "measurements",
+    params(("id" = String, Path, description = "session id"), RevertQuery),
+    responses((status = 200, body = CalibratedView), (status = 404, body = ErrorBody),
+              (status = 409, body = ErrorBody, description = "nothing to revert, the axis was edited since, or revision mismatch")))]
+pub async fn calibration_revert(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+    ApiQuery(q): ApiQuery<RevertQuery>,
+) -> Result<Json<CalibratedView>, ApiError> {
+    let f: crate::store::sessions::ModifyFn<(), ApiError> = Box::new(move |tx, rec| {
+        check_revision(rec, q.revision)?;
+        let (_, entry) = calibration::revert(tx, rec)?;
+        Ok(((), vec![entry]))
+    });
+    let (rec, _) = modified(state.store.modify(id, f).await?)?;
+    state.live.stop(&rec.id, "restart: calibration reverted");
+    // An older calibration may be in force again.
+    let calibration = calibration_in_force(&state, &rec).await?;
+    Ok(Json(CalibratedView {
+        session: view(&state, rec),
+        calibration,
+    }))
+}
+
+fn check_revision(rec: &SessionRecord, revision: Option<i64>) -> Result<(), ApiError> {
+    match revision {
+        Some(r) if r != rec.revision => Err(ApiError::conflict(
+            "revision_mismatch",
+            format!("session is at revision {}, not {r}", rec.revision),
+        )
+        .field("revision")),
+        _ => Ok(()),
+    }
+}
+
+fn modified<T>(
+    r: Option<Result<(SessionRecord, T), ApiError>>,
+) -> Result<(SessionRecord, T), ApiError> {
+    r.ok_or_else(|| ApiError::not_found("session"))?
+}
