@@ -190,13 +190,16 @@ async fn calibration_in_force(
 #[serde(deny_unknown_fields)]
 pub struct IdentifyRequest {
     /// Measurement ids to fit (1–4).
+    #[schema(min_items = 1, max_items = 4)]
     pub measurements: Vec<i64>,
     /// Measurement ids used only to judge the fit (0–4; default none: the
     /// last 30 % of each fitted trace is held out).
     #[serde(default)]
+    #[schema(max_items = 4)]
     pub holdout: Vec<i64>,
     /// Parameters to identify (default all ten).
     #[serde(default)]
+    #[schema(min_items = 1)]
     pub params: Option<Vec<Param>>,
 }
 
