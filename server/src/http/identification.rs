@@ -170,7 +170,7 @@ fn overlay(
     }
 }
 
-async fn calibration_in_force(
+pub(super) async fn calibration_in_force(
     state: &AppState,
     rec: &SessionRecord,
 ) -> Result<Option<CalibrationInfo>, ApiError> {

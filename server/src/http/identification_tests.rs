@@ -319,3 +319,104 @@ async fn a_background_import_reports_byte_progress_and_its_refusals() {
         "the refused file stored nothing"
     );
 }
+
+async fn sheet(s: &AppState, id: &str, format: &str) -> String {
+    let resp = tower::ServiceExt::oneshot(
+        super::app(s.clone()),
+        get(format!("/api/v1/sessions/{id}/sheet?format={format}")),
+    )
+    .await
+    .unwrap();
+    assert_eq!(resp.status(), StatusCode::OK);
+    let bytes = axum::body::to_bytes(resp.into_body(), usize::MAX)
+        .await
+        .unwrap();
+    String::from_utf8(bytes.to_vec()).unwrap()
+}
+
+async fn evaluate_max_error(s: &AppState, id: &str) -> f64 {
+    let (st, v) = call(
+        s,
+        send(
+            "POST",
+            format!("/api/v1/sessions/{id}/evaluate"),
+            json!(null),
+        ),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK, "{v}");
+    v["metrics"]["max_error_m"].as_f64().unwrap()
+}
+
+#[tokio::test]
+async fn after_accepting_runs_use_the_calibrated_twin_and_the_sheet_cites_the_measurements() {
+    let s = state();
+    let id = new_session(&s, "axis3_tc3").await;
+    let mid = import(&s, &id).await;
+    let job = identify(
+        &s,
+        &id,
+        json!({"measurements": [mid], "params": ["k_va_scale"]}),
+    )
+    .await;
+    let seq = job["result"]["log_seq"].as_i64().unwrap();
+    // A controller change between identification and acceptance is fine:
+    // the calibration is a version of the axis, not of the controller.
+    let msta = json!({"kind": "msta", "gamma_bar": 3.0, "delta": 8.0, "integral_window_m": 0.0002});
+    let (st, v) = call(
+        &s,
+        send(
+            "PATCH",
+            format!("/api/v1/sessions/{id}"),
+            json!({"controller": msta}),
+        ),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK, "{v}");
+    let before = evaluate_max_error(&s, &id).await;
+    let sheet_before: Value = serde_json::from_str(&sheet(&s, &id, "json").await).unwrap();
+    assert_eq!(sheet_before["calibration"], Value::Null);
+    let uri = format!("/api/v1/sessions/{id}/calibration");
+    let (st, v) = call(
+        &s,
+        send("POST", uri.clone(), json!({"identification": seq})),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK, "{v}");
+    assert_eq!(v["session"]["controller"]["kind"], "msta");
+    // The run on the calibrated twin is the run of the calibrated scenario.
+    let after = evaluate_max_error(&s, &id).await;
+    assert_ne!(
+        after, before,
+        "the evaluation still ran on the data-sheet twin"
+    );
+    let doc = v["session"]["scenario"].clone();
+    let (_, direct) = call(&s, send("POST", "/api/v1/simulate?trace=false".into(), doc)).await;
+    assert_eq!(direct["metrics"]["max_error_m"].as_f64(), Some(after));
+
+    let json_sheet: Value = serde_json::from_str(&sheet(&s, &id, "json").await).unwrap();
+    let c = &json_sheet["calibration"];
+    assert_eq!(c["measurements"][0]["name"], "steps", "{c}");
+    assert_eq!(c["identification_seq"], seq);
+    assert_eq!(c["estimates"][0]["param"], "k_va_scale");
+    let csv = sheet(&s, &id, "csv").await;
+    assert!(
+        csv.contains("calibration.measurement.1,\"steps (#1, 2500 samples, 2.50 s)\""),
+        "{csv}"
+    );
+    let html = sheet(&s, &id, "html").await;
+    assert!(
+        html.contains("calibrated on\n  steps (#1, 2500 samples, 2.50 s)"),
+        "{html}"
+    );
+    assert!(
+        html.contains("axis calibrated from identification"),
+        "the log line"
+    );
+    // Reverted: the sheet no longer claims a calibration.
+    let (st, _) = call(&s, send("DELETE", uri, json!(null))).await;
+    assert_eq!(st, StatusCode::OK);
+    let json_sheet: Value = serde_json::from_str(&sheet(&s, &id, "json").await).unwrap();
+    assert_eq!(json_sheet["calibration"], Value::Null);
+    assert_eq!(evaluate_max_error(&s, &id).await, before);
+}

@@ -75,7 +75,13 @@ pub async fn sheet(
     let verified = log
         .iter()
         .any(|e| e.kind == "verify" && e.param_set == rec.param_set);
-    let text = batch(&state, move || render(&scenario, ctx, format, options)).await?;
+    let calibration = super::identification::calibration_in_force(&state, &rec)
+        .await?
+        .map(sheet_calibration);
+    let text = batch(&state, move || {
+        render(&scenario, ctx, calibration, format, options)
+    })
+    .await?;
     let text = if verified {
         text
     } else {
@@ -128,6 +134,7 @@ fn require_msta(s: &Scenario) -> Result<(), ApiError> {
 fn render(
     scenario: &Scenario,
     ctx: Context,
+    calibration: Option<sheet::Calibration>,
     format: Format,
     export: ExportOptions,
 ) -> Result<String, String> {
@@ -140,7 +147,9 @@ fn render(
     let metrics = serde_json::to_value(&run.metrics).map_err(|e| e.to_string())?;
     let input =
         sheet::sheet_input(scenario, &metrics, &run.trace, ctx).map_err(|e| e.to_string())?;
-    let sheet = Sheet::new(input).map_err(|e| e.to_string())?;
+    let sheet = Sheet::new(input)
+        .map_err(|e| e.to_string())?
+        .with_calibration(calibration);
     Ok(sheet.render_with(format, export))
 }
 
@@ -203,6 +212,37 @@ fn context(
             .map(log_line)
             .collect(),
         ..Context::default()
+    }
+}
+
+/// The calibration in force as the sheet states it (issue #12).
+fn sheet_calibration(c: crate::calibration::CalibrationInfo) -> sheet::Calibration {
+    use sheet::calibration::{CalibrationEstimate, CalibrationTrace};
+    let trace = |m: &crate::calibration::MeasurementRef| CalibrationTrace {
+        id: m.id,
+        name: m.name.clone(),
+        map: m.map.clone(),
+        samples: m.samples,
+        duration_s: m.duration_s,
+    };
+    let estimate = |e: &Value| CalibrationEstimate {
+        param: e.get("param").and_then(Value::as_str).unwrap_or("?").into(),
+        nominal: e.get("nominal").and_then(Value::as_f64).unwrap_or(f64::NAN),
+        value: e.get("value").and_then(Value::as_f64).unwrap_or(f64::NAN),
+        std: e.get("std").and_then(Value::as_f64),
+        identifiable: e
+            .get("identifiable")
+            .and_then(Value::as_bool)
+            .unwrap_or(false),
+    };
+    sheet::Calibration {
+        accepted_utc: sheet::input::iso_from_unix(c.t_ms.div_euclid(1000)),
+        log_seq: c.seq.unwrap_or(0),
+        identification_seq: c.identification,
+        measurements: c.measurements.iter().map(trace).collect(),
+        holdout: c.holdout.iter().map(trace).collect(),
+        estimates: c.estimates.iter().map(estimate).collect(),
+        null_offset: c.null_offset,
     }
 }
 
@@ -299,12 +339,61 @@ fn log_line(e: &StoredEntry) -> LogEntry {
         ),
         "tuning_sweep" => sweep_text(d),
         "scenario" => "axis changed".into(),
+        "measurement" | "identification" | "calibration" | "calibration_reverted" => {
+            measured_text(&e.kind, d)
+        }
         _ => d.to_string(),
     };
     LogEntry {
         at: sheet::input::iso_from_unix(e.t_ms.div_euclid(1000)),
         step: e.kind.clone(),
         text,
+    }
+}
+
+/// One line for the measured-data entries (issue #12), without the axes
+/// and fits they carry.
+fn measured_text(kind: &str, d: &Value) -> String {
+    let names = |key: &str| {
+        let list = d.get(key).and_then(Value::as_array);
+        let names: Vec<String> = list
+            .into_iter()
+            .flatten()
+            .map(|m| {
+                format!(
+                    "{} (#{})",
+                    m["name"].as_str().unwrap_or("?"),
+                    m["measurement"].as_i64().or(m["id"].as_i64()).unwrap_or(0)
+                )
+            })
+            .collect();
+        names.join(", ")
+    };
+    match kind {
+        "measurement" => format!(
+            "measurement {} imported: {} samples, {:.2} s",
+            d["name"].as_str().unwrap_or("?"),
+            d["samples"].as_i64().unwrap_or(0),
+            d["duration_s"].as_f64().unwrap_or(0.0)
+        ),
+        "identification" => format!(
+            "identification on {}: {}",
+            names("measurements"),
+            if d["converged"] == Value::Bool(true) {
+                "converged"
+            } else {
+                "did not converge (nothing changed)"
+            }
+        ),
+        "calibration" => format!(
+            "axis calibrated from identification {} on {}",
+            d["identification"].as_i64().unwrap_or(0),
+            names("measurements")
+        ),
+        _ => format!(
+            "calibration {} reverted: the axis before it restored",
+            d["calibration"].as_i64().unwrap_or(0)
+        ),
     }
 }
 

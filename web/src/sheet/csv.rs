@@ -58,11 +58,49 @@ pub fn to_csv(s: &Sheet) -> String {
     if let Some(rob) = &s.robustness {
         robustness_rows(&mut r, rob);
     }
+    calibration_rows(&mut r, s.calibration.as_ref());
     let mut out = String::from("name,value,unit\n");
     for [n, v, u] in r.0 {
         out.push_str(&format!("{},{},{}\n", field(&n), field(&v), field(&u)));
     }
     out
+}
+
+/// `calibration.*` rows: the traces (`calibration.measurement.N`) and the
+/// estimates; one `calibration,none,…` row for a data-sheet twin.
+fn calibration_rows(r: &mut Rows, c: Option<&super::Calibration>) {
+    let Some(c) = c else {
+        r.text("calibration", "none", super::calibration::UNCALIBRATED);
+        return;
+    };
+    r.text("calibration.accepted_utc", &c.accepted_utc, "");
+    r.num("calibration.log_seq", c.log_seq as f64, "");
+    for (i, m) in c.measurements.iter().enumerate() {
+        r.text(
+            &format!("calibration.measurement.{}", i + 1),
+            &m.line(),
+            &m.map,
+        );
+    }
+    for (i, m) in c.holdout.iter().enumerate() {
+        r.text(&format!("calibration.holdout.{}", i + 1), &m.line(), &m.map);
+    }
+    for e in &c.estimates {
+        let p = format!("calibration.estimate.{}", e.param);
+        r.num(
+            &p,
+            e.value,
+            if e.identifiable {
+                ""
+            } else {
+                "data sheet (not identifiable)"
+            },
+        );
+        if let Some(sd) = e.std {
+            r.num(&format!("{p}.std"), sd, "");
+        }
+    }
+    r.num("calibration.null_offset", c.null_offset, "");
 }
 
 /// `robustness.<label>.<figure>` rows, errors in m.

@@ -57,6 +57,10 @@ struct SheetPage<'a> {
     error_svg: String,
     command_svg: String,
     flow_table: String,
+    /// What the twin was calibrated on (empty: data sheets only).
+    calibration_traces: String,
+    calibration_rows: Vec<[String; 5]>,
+    uncalibrated: &'static str,
 }
 
 /// The sheet as a printable, self-contained HTML page.
@@ -92,6 +96,17 @@ pub fn to_html(s: &Sheet) -> String {
             .map(|(u, f)| format!("({}, {})", sig(*u), sig(*f)))
             .collect::<Vec<_>>()
             .join(", "),
+        calibration_traces: s
+            .calibration
+            .as_ref()
+            .map(|c| c.traces_line())
+            .unwrap_or_default(),
+        calibration_rows: s
+            .calibration
+            .as_ref()
+            .map(|c| c.estimate_rows())
+            .unwrap_or_default(),
+        uncalibrated: super::calibration::UNCALIBRATED,
     };
     page.render()
         .unwrap_or_else(|e| format!("<p>sheet could not be rendered: {e}</p>"))

@@ -7,6 +7,7 @@
 //! Plain data, no HTTP: the server's `/sheet` handler and the CLI's
 //! `hydrotune tune` build a [`SheetInput`] and call [`Sheet::new`].
 
+pub mod calibration;
 mod csv;
 mod evidence;
 mod html;
@@ -18,6 +19,7 @@ mod svg;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+pub use calibration::Calibration;
 pub use csv::to_csv;
 pub use evidence::{ControllerSummary, Robustness, StepChoice};
 pub use html::to_html;
@@ -326,6 +328,10 @@ pub struct Sheet {
     #[serde(default)]
     pub log: Vec<LogEntry>,
     pub provenance: Provenance,
+    /// The measurements the twin was calibrated on (issue #12); `null`: the
+    /// twin rests on data sheets only (absent in older sheets).
+    #[serde(default)]
+    pub calibration: Option<Calibration>,
 }
 
 /// Software name and version for the provenance block.
@@ -360,7 +366,15 @@ impl Sheet {
             plot: input.plot,
             log: input.log,
             provenance: input.provenance,
+            calibration: None,
         })
+    }
+
+    /// The sheet of a twin calibrated as `calibration` (the model values
+    /// above already are the calibrated ones; this states their origin).
+    pub fn with_calibration(mut self, calibration: Option<Calibration>) -> Self {
+        self.calibration = calibration;
+        self
     }
 
     /// Pretty JSON text of the sheet.

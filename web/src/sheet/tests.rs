@@ -408,3 +408,64 @@ fn a_formula_in_the_axis_name_is_exported_as_text() {
         );
     }
 }
+
+/// Issue #12: every human-readable format states what the twin was
+/// calibrated on, and says so when it was not.
+#[test]
+fn every_format_states_the_calibration_or_its_absence() {
+    use super::calibration::{CalibrationEstimate, CalibrationTrace};
+    let plain = Sheet::new(sample_input()).unwrap();
+    assert!(plain.to_json().contains("\"calibration\": null"));
+    assert!(to_csv(&plain).contains("calibration,none,"));
+    assert!(to_html(&plain).contains(calibration::UNCALIBRATED));
+    let trace = |id: i64, name: &str| CalibrationTrace {
+        id,
+        name: name.into(),
+        map: "t=Zeit:ms,x=Ist:mm".into(),
+        samples: 2500,
+        duration_s: 2.5,
+    };
+    let cal = Calibration {
+        accepted_utc: "2026-12-17T08:00:00Z".into(),
+        log_seq: 9,
+        identification_seq: 7,
+        measurements: vec![trace(1, "Sprünge Achse 3")],
+        holdout: vec![trace(2, "Rampe")],
+        estimates: vec![CalibrationEstimate {
+            param: "k_va_scale".into(),
+            nominal: 1.0,
+            value: 0.85,
+            std: Some(1e-4),
+            identifiable: true,
+        }],
+        null_offset: 0.01,
+    };
+    let sheet = Sheet::new(sample_input())
+        .unwrap()
+        .with_calibration(Some(cal.clone()));
+    let back = Sheet::from_json(&sheet.to_json()).unwrap();
+    assert_eq!(back.calibration, Some(cal));
+    let csv = to_csv(&sheet);
+    assert!(
+        csv.contains("calibration.measurement.1,\"Sprünge Achse 3 (#1, 2500 samples, 2.50 s)\",\"t=Zeit:ms,x=Ist:mm\"\n"),
+        "{csv}"
+    );
+    assert!(
+        csv.contains("calibration.estimate.k_va_scale,0.85,"),
+        "{csv}"
+    );
+    assert!(csv.contains("calibration.holdout.1,"), "{csv}");
+    let html = to_html(&sheet);
+    assert!(
+        html.contains(
+            "calibrated on\n  Sprünge Achse 3 (#1, 2500 samples, 2.50 s); held out: Rampe"
+        ),
+        "{html}"
+    );
+    assert!(
+        html.contains(
+            "<td>k_va_scale</td><td class=\"num\">1.000</td><td class=\"num\">0.8500</td>"
+        ),
+        "{html}"
+    );
+}
