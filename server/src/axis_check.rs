@@ -46,7 +46,7 @@ pub fn check(doc: &Value, sc: &Scenario, cat: &valve_catalog::Catalog) -> AxisLi
     let peak = [v_ext * 1e3, -v_ret * 1e3];
     let capacity = [cap("extend") * 1e3, cap("retract") * 1e3];
     let utilisation = [util("extend"), util("retract")];
-    warnings.extend(pressure_warnings(doc, sc, cat));
+    warnings.extend(pressure_warnings(sc, cat));
     warnings.extend(stale_warnings(doc, sc));
     AxisLimits {
         blocker: blocker(sc, peak, capacity, utilisation),
@@ -110,14 +110,16 @@ fn blocker(sc: &Scenario, peak: [f64; 2], cap: [f64; 2], util: [f64; 2]) -> Opti
 }
 
 /// Supply pressure above the valve's or the cylinder's rating.
-fn pressure_warnings(doc: &Value, sc: &Scenario, cat: &valve_catalog::Catalog) -> Vec<Value> {
+fn pressure_warnings(sc: &Scenario, cat: &valve_catalog::Catalog) -> Vec<Value> {
     let p_s = sc.plant.supply.nominal_pressure_pa();
     let mut out = Vec::new();
-    let valve_rating = doc["axis"]["valve"]["catalog_id"]
-        .as_str()
+    let valve_rating = sc
+        .facts
+        .valve_catalog_id
+        .as_deref()
         .and_then(|id| cat.get(id))
         .and_then(|v| v.entry.max_pressure_bar.as_ref().map(|p| p.value * 1e5));
-    let cylinder_rating = doc["axis"]["cylinder"]["rated_pressure_pa"].as_f64();
+    let cylinder_rating = sc.facts.cylinder_rated_pressure_pa;
     for (what, rating) in [("valve", valve_rating), ("cylinder", cylinder_rating)] {
         if let Some(r) = rating.filter(|r| p_s > *r) {
             out.push(json!({

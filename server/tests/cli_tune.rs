@@ -66,7 +66,28 @@ fn tune_prints_the_sheet_with_the_recommended_parameters() {
         );
     }
     assert!(sheet["robustness"].is_null(), "--no-robustness");
+    assert_the_sheet_is_what_was_simulated(&sheet);
     let _ = std::fs::remove_file(report);
+}
+
+/// What the sheet exports (the tuned M-STA on the scenario's program) is
+/// what was simulated: the same scenario with the sheet's parameters
+/// installed reproduces the sheet's metrics exactly.
+fn assert_the_sheet_is_what_was_simulated(sheet: &serde_json::Value) {
+    let text = std::fs::read_to_string(example("axis2_tc1_pi.json")).unwrap();
+    let mut s = sim_core::Scenario::from_json(&text, valve_catalog::Catalog::builtin()).unwrap();
+    let t = &sheet["tuning"];
+    s.controller = serde_json::from_value(serde_json::json!({
+        "kind": "msta", "gamma_bar": t["gamma_bar"], "delta": t["delta"],
+        "integral_window_m": t["integral_window_m"], "error_unit_m": t["error_unit_m"],
+        "compensator": "agc"
+    }))
+    .unwrap();
+    assert_eq!(t["control_period_s"], s.sim.control_period_s);
+    assert_eq!(sheet["program"]["duration_s"], s.sim.duration_s);
+    let r = sim_core::run(&s, &sim_core::RunOptions::default()).unwrap();
+    assert_eq!(sheet["metrics"]["rms_error_m"], r.metrics.rms_error_m);
+    assert_eq!(sheet["metrics"]["max_error_m"], r.metrics.max_error_m);
 }
 
 #[test]

@@ -3,7 +3,10 @@
 //! into the types the simulation trusts, every message naming the JSON
 //! path and the allowed range.
 
+mod export;
 pub mod raw;
+
+pub use export::{EXPORT_RATED_DP_PA, preset_name, raw_axis};
 
 use serde_json::Value;
 
@@ -65,12 +68,24 @@ impl SimSettings {
     }
 }
 
-/// A validated scenario.
-#[derive(Debug, Clone)]
+/// What a document states about its components beyond the simulated model:
+/// where the valve came from and ratings the twin does not simulate but
+/// the wizard checks and the sheet prints.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ComponentFacts {
+    /// `axis.valve.catalog_id` when the valve came from the catalogue (its
+    /// parameters are in [`PlantParams::valve`]).
+    pub valve_catalog_id: Option<String>,
+    /// `axis.cylinder.rated_pressure_pa`: the cylinder's nominal rating, Pa.
+    pub cylinder_rated_pressure_pa: Option<f64>,
+}
+
+/// A validated scenario: only typed values. The document it came from is
+/// not kept; [`Scenario::to_raw`] writes an equivalent one from these.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
-    /// The document as given (after parsing), for echoing and storage.
-    pub document: Value,
     pub plant: PlantParams,
+    pub facts: ComponentFacts,
     pub controller: ControllerConfig,
     pub reference: ReferenceProgram,
     pub events: Vec<Event>,
@@ -118,7 +133,10 @@ impl Scenario {
         let sim = build_sim(&raw.sim, &plant, &reference)?;
         let events = build_events(&raw.events, &plant, &sim)?;
         Ok(Self {
-            document: value,
+            facts: ComponentFacts {
+                valve_catalog_id: raw.axis.valve.catalog_id.clone(),
+                cylinder_rated_pressure_pa: raw.axis.cylinder.rated_pressure_pa,
+            },
             plant,
             controller,
             reference,
@@ -588,13 +606,6 @@ fn build_sim(
     }
     let p_lam = s.laminar_pressure_pa.unwrap_or(d.laminar_pressure_pa);
     in_range(&format!("{p}.laminar_pressure_pa"), p_lam, 1e2, 1e6)?;
-    let multiplier = s.substep_multiplier.unwrap_or(1);
-    if !(1..=1000).contains(&multiplier) {
-        return Err(ScenarioError::new(
-            format!("{p}.substep_multiplier"),
-            format!("must be in [1, 1000], got {multiplier}"),
-        ));
-    }
     let multiplier = s.substep_multiplier.unwrap_or(1);
     if !(1..=1000).contains(&multiplier) {
         return Err(ScenarioError::new(

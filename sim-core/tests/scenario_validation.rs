@@ -1,6 +1,7 @@
 //! Bad scenario input: one test per validation rule class, each checking the
 //! error names the JSON path; and a property test that no document, random
-//! or mutated from a valid one, makes parsing or a short run panic.
+//! or mutated from a valid one, makes parsing or a short run panic, and
+//! that every valid scenario exports a document that validates back to it.
 
 use proptest::prelude::*;
 use serde_json::{Value, json};
@@ -181,6 +182,15 @@ fn catalogue_ids_resolve_or_are_rejected() {
     d["axis"]["valve"] = json!({"catalog_id": "rexroth-4wrte-10-v1-100l"});
     let s = Scenario::from_value(d.clone(), &Presets).expect("resolves");
     assert_eq!(s.plant.valve, presets::axis2().valve);
+    assert_eq!(
+        s.facts.valve_catalog_id.as_deref(),
+        Some("rexroth-4wrte-10-v1-100l")
+    );
+    // Exported inline: the catalogue's parameters, not a link that could
+    // resolve differently later.
+    let exported = s.to_document();
+    assert!(exported["axis"]["valve"].get("catalog_id").is_none());
+    assert_round_trip(&s);
     let e = Scenario::from_value(d, &NoCatalog).expect_err("unknown here");
     assert_eq!(e.field, "axis.valve.catalog_id");
 }
@@ -233,7 +243,10 @@ fn events_and_alternative_forms_are_accepted() {
         {"t_s": 5.0, "kind": "supply_step", "pressure_pa": 1.1e7},
         {"t_s": 6.0, "kind": "supply_ripple", "amplitude_pa": 5e5, "frequency_hz": 3.0}
     ]);
+    d["axis"]["cylinder"]["rated_pressure_pa"] = json!(2.5e7);
     let s = Scenario::from_value(d, &NoCatalog).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.facts.cylinder_rated_pressure_pa, Some(2.5e7));
+    assert_round_trip(&s);
     assert!(
         (s.plant.cylinder.area_a_m2 - std::f64::consts::FRAC_PI_4 * 0.127f64.powi(2)).abs() < 1e-12
     );
@@ -263,6 +276,71 @@ fn events_and_alternative_forms_are_accepted() {
         "P_S {:?}",
         ps.iter()
             .fold((f64::MAX, f64::MIN), |a, &p| (a.0.min(p), a.1.max(p)))
+    );
+}
+
+// ------------------------------------------------------------ export
+
+/// The exported document validates back to the same scenario (the valve
+/// always inline, so only its catalogue id is not carried over), through
+/// JSON text as a user would save it.
+fn assert_round_trip(s: &Scenario) {
+    let text = s.to_document().to_string();
+    let back = Scenario::from_json(&text, &NoCatalog)
+        .unwrap_or_else(|e| panic!("exported document rejected: {e}\n{text}"));
+    let mut expected = s.clone();
+    expected.facts.valve_catalog_id = None;
+    assert_eq!(back, expected, "{text}");
+}
+
+#[test]
+fn every_preset_exports_the_scenario_it_simulates() {
+    for name in presets::names() {
+        let s = Scenario::from_value(presets::scenario_document(name).unwrap(), &NoCatalog)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_round_trip(&s);
+        let doc = s.to_document();
+        assert_eq!(
+            doc["reference"],
+            json!({"kind": "preset", "name": &name[6..9]})
+        );
+    }
+}
+
+#[test]
+fn defaults_are_written_out_and_alternative_forms_normalised() {
+    let mut d = base();
+    d["sim"] = json!({});
+    d["axis"]["friction"] = json!({});
+    d["axis"]["valve"]["deadband"] = json!(0.1);
+    d["axis"]["valve"]
+        .as_object_mut()
+        .unwrap()
+        .remove("flow_curve");
+    d["axis"]["valve"]["dynamics"] = json!({"omega1_rad_s": 600.0, "zeta": 0.7,
+        "slew_per_s": 15.0, "delay_s": 0.001, "order": "second_order"});
+    d["axis"]["load"] = json!({"kind": "mass", "mass_kg": 500.0, "incline_deg": 30.0});
+    d["reference"] = json!({"kind": "segments", "start_m": 0.1, "repeat": 2, "segments": [
+        {"type": "quintic", "to_m": 0.3, "max_velocity_m_s": 0.2},
+        {"type": "dwell", "duration_s": 0.5},
+        {"type": "quintic", "to_m": 0.1, "duration_s": 2.0}]});
+    d["events"] = json!([{"t_s": 1.0, "kind": "mass_change", "mass_kg": 750.0}]);
+    let s = Scenario::from_value(d, &NoCatalog).unwrap_or_else(|e| panic!("{e}"));
+    assert_round_trip(&s);
+    let doc = s.to_document();
+    assert_eq!(doc["sim"]["control_period_s"], json!(0.001));
+    assert_eq!(doc["sim"]["duration_s"], json!(s.reference.duration_s()));
+    assert_eq!(doc["axis"]["friction"]["tanh_gain_s_m"], json!(2000.0));
+    // 1.875·|Δx|/v = 1.875 s, written as a duration (tolerance: Δx = 0.3 − 0.1 in binary).
+    let move_s = doc["reference"]["segments"][0]["duration_s"]
+        .as_f64()
+        .unwrap();
+    assert!((move_s - 1.875).abs() < 1e-12, "{move_s}");
+    assert_eq!(doc["events"][0]["factor"], json!(1.5));
+    assert!(
+        doc["axis"]["valve"]["dynamics"]
+            .get("omega2_rad_s")
+            .is_none()
     );
 }
 
@@ -325,6 +403,7 @@ fn exercise(mut d: Value) {
         sim.insert("duration_s".into(), json!(0.03));
     }
     if let Ok(s) = Scenario::from_value(d, &NoCatalog) {
+        assert_round_trip(&s);
         let _ = run(
             &s,
             &RunOptions {

@@ -208,14 +208,19 @@ fn commission_with_progress(
     })
 }
 
+/// The scenario with the tuned (or benchmark) controller installed: the one
+/// place a controller is put into a scenario, which then is what is both
+/// simulated and exported.
+fn with_controller(scenario: &Scenario, c: ControllerConfig) -> Scenario {
+    Scenario {
+        controller: c,
+        ..scenario.clone()
+    }
+}
+
 /// Metrics JSON and trace of one full run (the sheet wants both).
-fn full_run(
-    scenario: &Scenario,
-    c: &ControllerConfig,
-) -> Result<(serde_json::Value, Vec<sim_core::Sample>), CliError> {
-    let mut s = scenario.clone();
-    s.controller = c.clone();
-    let r = sim_core::run(&s, &RunOptions::default()).map_err(|e| match e {
+fn full_run(s: &Scenario) -> Result<(serde_json::Value, Vec<sim_core::Sample>), CliError> {
+    let r = sim_core::run(s, &RunOptions::default()).map_err(|e| match e {
         SimError::Invalid(e) => invalid(e),
         other => failed(other),
     })?;
@@ -228,16 +233,8 @@ fn build_sheet(
     bench_source: Option<&str>,
     axis_name: Option<String>,
 ) -> Result<Sheet, CliError> {
-    let final_cfg = report.final_params.to_config();
-    let mut tuned = scenario.clone();
-    tuned.controller = final_cfg.clone();
-    if let Some(obj) = tuned.document.as_object_mut() {
-        obj.insert(
-            "controller".into(),
-            serde_json::to_value(&final_cfg).map_err(failed)?,
-        );
-    }
-    let (metrics, trace) = full_run(&tuned, &final_cfg)?;
+    let tuned = with_controller(scenario, report.final_params.to_config());
+    let (metrics, trace) = full_run(&tuned)?;
     let benchmark = match &report.benchmark {
         Some(b) => Some(benchmark(scenario, &b.controller)?),
         None => None,
@@ -270,7 +267,7 @@ fn build_sheet(
 }
 
 fn benchmark(scenario: &Scenario, c: &ControllerConfig) -> Result<sheet::Benchmark, CliError> {
-    let (m, _) = full_run(scenario, c)?;
+    let (m, _) = full_run(&with_controller(scenario, c.clone()))?;
     let num = |k: &str| m.get(k).and_then(serde_json::Value::as_f64);
     Ok(sheet::Benchmark {
         controller: serde_json::to_value(c).map_err(failed)?,

@@ -3,10 +3,10 @@
 //! enums so errors name the field; the parent module checks which fields a
 //! `kind` allows and turns these into validated types.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawScenario {
@@ -22,7 +22,7 @@ pub struct RawScenario {
     pub sim: RawSim,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawAxis {
@@ -40,172 +40,245 @@ pub struct RawAxis {
     pub sensors: RawSensors,
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawValve {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub catalog_id: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rated_flow_m3_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rated_dp_per_edge_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub sigma: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub deadband: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub flow_curve: Option<Vec<(f64, f64)>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub dynamics: Option<RawDynamics>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawDynamics {
     pub omega1_rad_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub omega2_rad_s: Option<f64>,
     pub zeta: f64,
     pub slew_per_s: f64,
     pub delay_s: f64,
     /// "third_order" (default) or "second_order".
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub order: Option<String>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawCylinder {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub area_a_m2: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub area_b_m2: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub bore_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rod_m: Option<f64>,
     pub stroke_m: f64,
     pub dead_volume_a_m3: f64,
     pub dead_volume_b_m3: f64,
     /// Nominal pressure rating (data sheet), Pa: not simulated, the supply
     /// is checked against it (issue #11).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rated_pressure_pa: Option<f64>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawLoad {
     pub kind: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mass_kg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub gravity_force_n: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub incline_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub l_oc_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub l_od_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub l_cd_min_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub inertia_kg_m2: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub cog_radius_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub angle_offset_rad: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub gravity_phase_rad: Option<f64>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawFriction {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub viscous_ns_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub coulomb_n: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub stribeck_n: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub stribeck_velocity_m_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub tanh_gain_s_m: Option<f64>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawFluid {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub beta_fluid_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub air_fraction: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub bulk_modulus_pa: Option<f64>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawLeakage {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub cross_port_m3_s_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub external_a_m3_s_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub external_b_m3_s_pa: Option<f64>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawSupply {
     pub kind: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub pressure_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub tank_pressure_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub set_pressure_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub displacement_m3_rad: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub shaft_speed_rad_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub volume_m3: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub leakage_m3_s_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub swivel_omega_rad_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub swivel_zeta: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub regulator_gain_1_pa: Option<f64>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawSensors {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub position_resolution_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub position_noise_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub pressure_noise_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub spool_noise: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawReference {
     pub kind: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub start_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub segments: Option<Vec<RawSegment>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub repeat: Option<u32>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawSegment {
     #[serde(rename = "type")]
     pub kind: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub to_m: Option<f64>,
     /// Required for a dwell; for a quintic move give it or `max_velocity_m_s`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub duration_s: Option<f64>,
     /// A quintic move at this peak speed: duration = 1.875·|Δx| / v (issue #11).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_velocity_m_s: Option<f64>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawEvent {
     pub t_s: f64,
     pub kind: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub force_n: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub duration_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mass_kg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub factor: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub pressure_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub amplitude_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub frequency_hz: Option<f64>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RawSim {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub duration_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub control_period_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub initial_position_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub initial_pressure_a_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub initial_pressure_b_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_step_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_substeps: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub laminar_pressure_pa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub substep_multiplier: Option<u32>,
 }

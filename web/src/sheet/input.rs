@@ -45,9 +45,10 @@ pub fn sheet_input(
     trace: &[Sample],
     ctx: Context,
 ) -> Result<SheetInput, SheetError> {
-    let doc = &scenario.document;
-    let control_period_s = num(doc, "/sim/control_period_s").unwrap_or(1e-3);
-    let tuning = tuning(&scenario.controller, control_period_s)?;
+    // The validated values, and the document written from them (SPEC §7):
+    // what the sheet echoes is what was simulated.
+    let doc = scenario.to_document();
+    let tuning = tuning(&scenario.controller, scenario.sim.control_period_s)?;
     let model = drive_model(scenario);
     let t: Vec<f64> = trace.iter().map(|s| s.t_s).collect();
     let e: Vec<f64> = trace.iter().map(|s| s.e_m).collect();
@@ -59,14 +60,18 @@ pub fn sheet_input(
         .unwrap_or_else(|| "axis".into());
     Ok(SheetInput {
         axis_name: name,
-        valve: ctx.valve.unwrap_or_else(|| valve_component(doc, &model)),
-        cylinder: ctx.cylinder.unwrap_or_else(|| cylinder_component(doc)),
+        valve: ctx
+            .valve
+            .unwrap_or_else(|| valve_component(scenario, &model)),
+        cylinder: ctx
+            .cylinder
+            .unwrap_or_else(|| cylinder_component(scenario, &doc)),
         sensors: sensor_scaling(scenario, &model),
         model,
         tuning,
         metrics: metrics_from(metrics)?,
         single_precision: single_precision_metrics(scenario),
-        program: program(doc),
+        program: program(scenario, &doc),
         benchmark: ctx.benchmark,
         robustness: ctx.robustness,
         choices: ctx.choices,
@@ -81,7 +86,7 @@ pub fn sheet_input(
             date_utc: ctx.date_utc.unwrap_or_else(now_utc_iso),
             session_id: ctx.session_id,
             session_name: ctx.session_name,
-            model_notes: model_notes(doc),
+            model_notes: model_notes(&doc),
         },
     })
 }
@@ -179,10 +184,6 @@ fn sensor_scaling(s: &Scenario, m: &DriveModel) -> SensorScaling {
     }
 }
 
-fn num(doc: &Value, ptr: &str) -> Option<f64> {
-    doc.pointer(ptr).and_then(Value::as_f64)
-}
-
 /// The §6 metrics the sheet records, from sim-core's (or the server's) JSON.
 fn metrics_from(m: &Value) -> Result<Metrics, SheetError> {
     let pick = |keys: &[&str]| keys.iter().find_map(|k| m.get(*k).and_then(Value::as_f64));
@@ -209,32 +210,21 @@ fn metrics_from(m: &Value) -> Result<Metrics, SheetError> {
     })
 }
 
-fn program(doc: &Value) -> Program {
-    let reference = doc.get("reference").cloned().unwrap_or(Value::Null);
-    let description = match reference.get("kind").and_then(Value::as_str) {
-        Some("preset") => format!(
-            "preset {}",
-            reference.get("name").and_then(Value::as_str).unwrap_or("?")
-        ),
-        Some("segments") => {
-            let n = reference
-                .get("segments")
-                .and_then(Value::as_array)
-                .map_or(0, Vec::len);
-            format!(
-                "{n} segments from {} m",
-                reference
-                    .get("start_m")
-                    .and_then(Value::as_f64)
-                    .unwrap_or(0.0)
-            )
-        }
-        _ => "reference of the scenario".into(),
+fn program(s: &Scenario, doc: &Value) -> Program {
+    let r = &s.reference;
+    let pass = match sim_core::scenario::preset_name(r) {
+        Some(name) => format!("preset {name}"),
+        None => format!("{} segments from {} m", r.segments.len(), r.start_m),
+    };
+    let description = if r.repeat > 1 {
+        format!("{pass}, {}×", r.repeat)
+    } else {
+        pass
     };
     Program {
         description,
-        reference,
-        duration_s: num(doc, "/sim/duration_s").unwrap_or(0.0),
+        reference: doc["reference"].clone(),
+        duration_s: s.sim.duration_s,
     }
 }
 
@@ -247,11 +237,8 @@ fn fact(name: &str, value: impl ToString, unit: &str, source: &str) -> Fact {
     }
 }
 
-fn valve_component(doc: &Value, m: &DriveModel) -> Component {
-    let id = doc
-        .pointer("/axis/valve/catalog_id")
-        .and_then(Value::as_str)
-        .map(str::to_string);
+fn valve_component(s: &Scenario, m: &DriveModel) -> Component {
+    let id = s.facts.valve_catalog_id.clone();
     let src = match &id {
         Some(id) => format!("catalogue entry {id}"),
         None => "scenario (inline valve)".into(),
@@ -268,31 +255,23 @@ fn valve_component(doc: &Value, m: &DriveModel) -> Component {
     }
 }
 
-fn cylinder_component(doc: &Value) -> Component {
-    let c = doc
-        .pointer("/axis/cylinder")
-        .cloned()
-        .unwrap_or(Value::Null);
-    let facts: Vec<Fact> = c
+/// The cylinder's facts are its section of the exported document; its name
+/// is built from the validated areas and stroke.
+fn cylinder_component(s: &Scenario, doc: &Value) -> Component {
+    let facts: Vec<Fact> = doc["axis"]["cylinder"]
         .as_object()
         .map(|o| o.iter().map(|(k, v)| unit_fact(k, v, "scenario")).collect())
         .unwrap_or_default();
-    let dim = |k: &str, scale: f64| {
-        c.get(k)
-            .and_then(Value::as_f64)
-            .map(|v| super::html::sig(v * scale))
-    };
-    let name = match (
-        dim("area_a_m2", 1e4),
-        dim("area_b_m2", 1e4),
-        dim("stroke_m", 1e3),
-    ) {
-        (Some(a), Some(b), Some(s)) => format!("cylinder A_A {a} cm², A_B {b} cm², stroke {s} mm"),
-        _ => "cylinder of the scenario".into(),
-    };
+    let c = &s.plant.cylinder;
+    let sig = super::html::sig;
     Component {
         catalog_id: None,
-        name,
+        name: format!(
+            "cylinder A_A {} cm², A_B {} cm², stroke {} mm",
+            sig(c.area_a_m2 * 1e4),
+            sig(c.area_b_m2 * 1e4),
+            sig(c.stroke_m * 1e3)
+        ),
         facts,
         sources: vec![],
     }
@@ -513,6 +492,35 @@ mod tests {
                 .any(|f| f.name == "type_code" && f.source == "seed, Table A.1")
         );
         assert_eq!(c.sources, vec!["[S4] RE 29083".to_string()]);
+    }
+
+    /// Regression (#16): the sheet read its program duration off the raw
+    /// document with a fallback of 0 s, so a scenario that leaves
+    /// `sim.duration_s` to its default printed "0 s"; it now prints the
+    /// validated values, the ones the run used.
+    #[test]
+    fn the_sheet_prints_the_validated_program_and_period() {
+        let mut doc = sim_core::presets::scenario_document("axis2_tc1_msta").unwrap();
+        doc["sim"] = serde_json::json!({"control_period_s": 5e-4});
+        let s = Scenario::from_value(doc, &sim_core::NoCatalog).unwrap();
+        let m = serde_json::json!({"rms_error_m": 1e-3, "max_error_m": 2e-3});
+        let input = sheet_input(&s, &m, &[], Context::default()).unwrap();
+        assert_eq!(input.tuning.control_period_s, 5e-4);
+        assert_eq!(input.program.duration_s, s.reference.duration_s());
+        assert!(input.program.duration_s > 0.0);
+        assert_eq!(input.program.description, "preset tc1");
+        assert_eq!(
+            input.program.reference,
+            serde_json::json!({"kind": "preset", "name": "tc1"})
+        );
+        // Defaults the document left out are facts on the sheet too.
+        assert!(
+            input
+                .provenance
+                .model_notes
+                .iter()
+                .any(|f| f.name == "friction.tanh_gain" && f.unit == "s/m")
+        );
     }
 
     #[test]
