@@ -3,7 +3,7 @@
 //! dwells, overshoot and settling per move, RMS/max |u|, saturation share,
 //! chattering index and limit-cycle detection in dwells.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::reference::{ReferenceProgram, Window};
 use crate::sim::Sample;
@@ -16,7 +16,7 @@ pub const LIMIT_CYCLE_MIN_P2P_M: f64 = 2.0e-5;
 const SATURATED: f64 = 1.0 - 1e-9;
 
 /// Metrics of one move (a quintic segment and the dwell after it).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct MoveMetrics {
     pub t_start_s: f64,
@@ -34,7 +34,7 @@ pub struct MoveMetrics {
 }
 
 /// Metrics of one dwell.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct DwellMetrics {
     pub t_start_s: f64,
@@ -51,7 +51,7 @@ pub struct DwellMetrics {
 }
 
 /// All metrics of a run or of one cycle.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Metrics {
     pub samples: usize,

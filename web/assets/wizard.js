@@ -140,14 +140,13 @@
     for (const k of keys) if (m && m[k] != null && isFinite(m[k])) return m[k];
     return null;
   }
+  // The server sends sim-core's SPEC §6 metrics (OpenAPI schema `Metrics`)
+  // under these names only.
   function steadyError(m) {
-    return metric(m, "steady_state_error_m", "dwell_error_m", "steady_state_max_error_m");
+    return metric(m, "steady_state_error_m");
   }
   function limitCycle(m) {
-    if (!m) return false;
-    if (typeof m.limit_cycle === "boolean") return m.limit_cycle;
-    if (m.limit_cycle && typeof m.limit_cycle === "object") return !!m.limit_cycle.detected;
-    return !!m.limit_cycle_detected;
+    return !!(m && m.limit_cycle_detected);
   }
 
   /** Per-parameter-set history: controller and the metrics of its cycles. */
@@ -188,7 +187,7 @@
     $("#m-rms") && ($("#m-rms").textContent = HT.fmt(mm(metric(m, "rms_error_m")), 3));
     $("#m-max") && ($("#m-max").textContent = HT.fmt(mm(metric(m, "max_error_m")), 3));
     $("#m-ss") && ($("#m-ss").textContent = HT.fmt(mm(steadyError(m)), 3));
-    const sat = metric(m, "saturation_share", "saturation_fraction", "time_in_saturation_share");
+    const sat = metric(m, "saturation_share");
     $("#m-sat") && ($("#m-sat").textContent = HT.fmt(sat == null ? null : sat * 100, 3));
     $("#m-cycle") && ($("#m-cycle").textContent = `${msg.cycle} / ${msg.param_set}`);
     const w = $("#limit-cycle-warning");

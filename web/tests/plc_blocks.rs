@@ -63,16 +63,15 @@ fn record(s: &Scenario) -> RunResult {
 
 /// The sheet of an M-STA scenario (with a PI benchmark, if given).
 fn sheet_of(s: &Scenario, run: &RunResult, benchmark: Option<&ControllerConfig>) -> Sheet {
-    let metrics = serde_json::to_value(&run.metrics).expect("metrics");
     let ctx = sheet::Context {
         benchmark: benchmark.map(|c| sheet::Benchmark {
             controller: serde_json::to_value(c).expect("config"),
-            metrics: sheet::Metrics::default(),
+            metrics: sheet::SheetMetrics::default(),
         }),
         date_utc: Some("2026-01-01T00:00:00Z".into()),
         ..Default::default()
     };
-    let input = sheet::sheet_input(s, &metrics, &run.trace, ctx).expect("sheet input");
+    let input = sheet::sheet_input(s, &run.metrics, &run.trace, ctx).expect("sheet input");
     Sheet::new(input).expect("valid sheet")
 }
 
@@ -302,7 +301,7 @@ fn synthetic_sheet(table: &[(f64, f64)], tuning: sheet::MstaTuning) -> Sheet {
         model,
         tuning,
         sensors: sheet::SensorScaling::default(),
-        metrics: sheet::Metrics::default(),
+        metrics: sheet::SheetMetrics::default(),
         single_precision: None,
         program: sheet::Program {
             description: "synthetic".into(),

@@ -13,6 +13,7 @@ use std::time::Duration;
 
 use clap::Args;
 use sim_core::control::ControllerConfig;
+use sim_core::metrics::Metrics;
 use sim_core::tuning::{
     CommissionOptions, CommissioningReport, Progress, RobustnessOptions, SweepError, SweepPlants,
     VerdictThresholds, benchmark_for, commission_scenario,
@@ -218,13 +219,13 @@ fn with_controller(scenario: &Scenario, c: ControllerConfig) -> Scenario {
     }
 }
 
-/// Metrics JSON and trace of one full run (the sheet wants both).
-fn full_run(s: &Scenario) -> Result<(serde_json::Value, Vec<sim_core::Sample>), CliError> {
+/// Metrics and trace of one full run (the sheet wants both).
+fn full_run(s: &Scenario) -> Result<(Metrics, Vec<sim_core::Sample>), CliError> {
     let r = sim_core::run(s, &RunOptions::default()).map_err(|e| match e {
         SimError::Invalid(e) => invalid(e),
         other => failed(other),
     })?;
-    Ok((serde_json::to_value(&r.metrics).map_err(failed)?, r.trace))
+    Ok((r.metrics, r.trace))
 }
 
 fn build_sheet(
@@ -268,19 +269,9 @@ fn build_sheet(
 
 fn benchmark(scenario: &Scenario, c: &ControllerConfig) -> Result<sheet::Benchmark, CliError> {
     let (m, _) = full_run(&with_controller(scenario, c.clone()))?;
-    let num = |k: &str| m.get(k).and_then(serde_json::Value::as_f64);
     Ok(sheet::Benchmark {
         controller: serde_json::to_value(c).map_err(failed)?,
-        metrics: sheet::Metrics {
-            rms_error_m: num("rms_error_m").unwrap_or(f64::NAN),
-            max_error_m: num("max_error_m").unwrap_or(f64::NAN),
-            steady_state_error_m: num("steady_state_error_m"),
-            rms_u: num("rms_u"),
-            saturation_share: num("saturation_share"),
-            limit_cycle: m
-                .get("limit_cycle_detected")
-                .and_then(serde_json::Value::as_bool),
-        },
+        metrics: (&m).into(),
     })
 }
 

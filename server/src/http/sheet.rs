@@ -144,9 +144,8 @@ fn render(
         max_samples: MAX_TRACE + 1,
     };
     let run = crate::engine::run_cancellable(scenario, &options)?;
-    let metrics = serde_json::to_value(&run.metrics).map_err(|e| e.to_string())?;
     let input =
-        sheet::sheet_input(scenario, &metrics, &run.trace, ctx).map_err(|e| e.to_string())?;
+        sheet::sheet_input(scenario, &run.metrics, &run.trace, ctx).map_err(|e| e.to_string())?;
     let sheet = Sheet::new(input)
         .map_err(|e| e.to_string())?
         .with_calibration(calibration);
@@ -300,18 +299,10 @@ fn choices_of(log: &[StoredEntry], current: &ControllerConfig) -> Vec<sheet::Ste
 /// The PI side of a `verify` entry (`pi_benchmark`: {config, design, metrics}).
 fn benchmark(data: &Value) -> Option<Benchmark> {
     let pi = data.get("pi_benchmark")?;
-    let m = pi.get("metrics")?;
-    let f = |k: &str| m.get(k).and_then(Value::as_f64);
+    let m: sim_core::metrics::Metrics = serde_json::from_value(pi.get("metrics")?.clone()).ok()?;
     Some(Benchmark {
         controller: pi.get("config").cloned().unwrap_or(Value::Null),
-        metrics: sheet::Metrics {
-            rms_error_m: f("rms_error_m")?,
-            max_error_m: f("max_error_m")?,
-            steady_state_error_m: f("steady_state_error_m"),
-            rms_u: f("rms_u"),
-            saturation_share: f("saturation_share"),
-            limit_cycle: m.get("limit_cycle_detected").and_then(Value::as_bool),
-        },
+        metrics: (&m).into(),
     })
 }
 

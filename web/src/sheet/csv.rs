@@ -212,7 +212,7 @@ fn tuning_rows(r: &mut Rows, s: &Sheet) {
     r.num("derived.i_exponent", s.derived.i_exponent, "1");
 }
 
-fn metric_rows(r: &mut Rows, prefix: &str, m: &super::Metrics) {
+fn metric_rows(r: &mut Rows, prefix: &str, m: &super::SheetMetrics) {
     r.num(&format!("{prefix}.rms_error_m"), m.rms_error_m, "m");
     r.num(&format!("{prefix}.max_error_m"), m.max_error_m, "m");
     if let Some(v) = m.steady_state_error_m {

@@ -5,7 +5,7 @@
 use askama::Template;
 
 use super::svg::{Series, line_plot};
-use super::{Metrics, Robustness, Sheet};
+use super::{Robustness, Sheet, SheetMetrics};
 
 /// One row of a name/value/unit table.
 pub struct Row {
@@ -337,7 +337,7 @@ fn with_benchmark(s: &Sheet) -> Vec<Row> {
     rows
 }
 
-fn metric_rows(m: &Metrics) -> Vec<Row> {
+fn metric_rows(m: &SheetMetrics) -> Vec<Row> {
     let mut rows = vec![
         row("RMS position error", "", sig(m.rms_error_m * 1e3), "mm"),
         row("Maximum position error", "", sig(m.max_error_m * 1e3), "mm"),

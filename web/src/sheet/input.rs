@@ -11,8 +11,8 @@ use sim_core::params::SupplyParams;
 
 use super::{
     Benchmark, Component, DEFAULT_G_MIN_FRACTION, DEFAULT_P_S_FLOOR_PA, DriveModel, Fact, LogEntry,
-    Metrics, MstaTuning, PlotTrace, Program, Provenance, SensorScaling, SheetError, SheetInput,
-    decimate, invalid, software_version,
+    MstaTuning, PlotTrace, Program, Provenance, SensorScaling, SheetError, SheetInput,
+    SheetMetrics, decimate, invalid, software_version,
 };
 
 /// Points kept of the final run for the printable plots.
@@ -41,7 +41,7 @@ pub struct Context {
 /// with the metrics and trace of one run of its program.
 pub fn sheet_input(
     scenario: &Scenario,
-    metrics: &Value,
+    metrics: &sim_core::metrics::Metrics,
     trace: &[Sample],
     ctx: Context,
 ) -> Result<SheetInput, SheetError> {
@@ -69,7 +69,7 @@ pub fn sheet_input(
         sensors: sensor_scaling(scenario, &model),
         model,
         tuning,
-        metrics: metrics_from(metrics)?,
+        metrics: metrics.into(),
         single_precision: single_precision_metrics(scenario),
         program: program(scenario, &doc),
         benchmark: ctx.benchmark,
@@ -149,7 +149,7 @@ fn drive_model(s: &Scenario) -> DriveModel {
 
 /// The program run again with the M-STA in binary32 (sim-core's model of
 /// the `REAL` export, `control::single`): what a 32-bit PLC would achieve.
-pub fn single_precision_metrics(s: &Scenario) -> Option<Metrics> {
+pub fn single_precision_metrics(s: &Scenario) -> Option<SheetMetrics> {
     let drive = sim_core::control::DriveModel::from_plant(&s.plant);
     let ctrl =
         sim_core::control::single::build(&s.controller, &drive, s.sim.control_period_s).ok()??;
@@ -158,7 +158,7 @@ pub fn single_precision_metrics(s: &Scenario) -> Option<Metrics> {
         max_samples: 0,
     };
     let run = sim_core::run_with_controller(s, ctrl, &options).ok()?;
-    metrics_from(&serde_json::to_value(&run.metrics).ok()?).ok()
+    Some((&run.metrics).into())
 }
 
 /// Standard ranges of industrial pressure transmitters, Pa (100 … 600 bar).
@@ -182,32 +182,6 @@ fn sensor_scaling(s: &Scenario, m: &DriveModel) -> SensorScaling {
             .unwrap_or(m.supply_pressure_pa),
         ..default
     }
-}
-
-/// The §6 metrics the sheet records, from sim-core's (or the server's) JSON.
-fn metrics_from(m: &Value) -> Result<Metrics, SheetError> {
-    let pick = |keys: &[&str]| keys.iter().find_map(|k| m.get(*k).and_then(Value::as_f64));
-    let rms = pick(&["rms_error_m"])
-        .ok_or_else(|| invalid("metrics.rms_error_m", "missing from the run"))?;
-    let max = pick(&["max_error_m"])
-        .ok_or_else(|| invalid("metrics.max_error_m", "missing from the run"))?;
-    // sim-core's name first, then the shapes older clients send.
-    let limit_cycle = m
-        .get("limit_cycle_detected")
-        .and_then(Value::as_bool)
-        .or_else(|| {
-            let v = m.get("limit_cycle")?;
-            v.as_bool()
-                .or_else(|| v.get("detected").and_then(Value::as_bool))
-        });
-    Ok(Metrics {
-        rms_error_m: rms,
-        max_error_m: max,
-        steady_state_error_m: pick(&["steady_state_error_m", "dwell_error_m"]),
-        rms_u: pick(&["rms_u"]),
-        saturation_share: pick(&["saturation_share", "saturation_fraction"]),
-        limit_cycle,
-    })
 }
 
 fn program(s: &Scenario, doc: &Value) -> Program {
@@ -503,8 +477,9 @@ mod tests {
         let mut doc = sim_core::presets::scenario_document("axis2_tc1_msta").unwrap();
         doc["sim"] = serde_json::json!({"control_period_s": 5e-4});
         let s = Scenario::from_value(doc, &sim_core::NoCatalog).unwrap();
-        let m = serde_json::json!({"rms_error_m": 1e-3, "max_error_m": 2e-3});
-        let input = sheet_input(&s, &m, &[], Context::default()).unwrap();
+        let run = sim_core::run(&s, &sim_core::RunOptions::default()).unwrap();
+        let input = sheet_input(&s, &run.metrics, &[], Context::default()).unwrap();
+        assert_eq!(input.metrics.max_error_m, run.metrics.max_error_m);
         assert_eq!(input.tuning.control_period_s, 5e-4);
         assert_eq!(input.program.duration_s, s.reference.duration_s());
         assert!(input.program.duration_s > 0.0);
@@ -520,18 +495,6 @@ mod tests {
                 .model_notes
                 .iter()
                 .any(|f| f.name == "friction.tanh_gain" && f.unit == "s/m")
-        );
-    }
-
-    #[test]
-    fn metrics_need_the_two_figures_of_merit() {
-        let m = metrics_from(&serde_json::json!({"rms_error_m": 1e-3, "max_error_m": 2e-3, "limit_cycle": {"detected": true}})).unwrap();
-        assert_eq!(m.limit_cycle, Some(true));
-        assert_eq!(
-            metrics_from(&serde_json::json!({"rms_error_m": 1e-3}))
-                .unwrap_err()
-                .field,
-            "metrics.max_error_m"
         );
     }
 }

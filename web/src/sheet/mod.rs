@@ -184,9 +184,12 @@ impl MstaTuning {
     }
 }
 
-/// Figures of merit achieved on the program (SPEC §6), as far as known.
+/// The figures of merit a sheet records (SPEC §6): a subset of sim-core's
+/// [`sim_core::metrics::Metrics`], made from it by the one `From` below.
+/// The optional ones are optional only so that a sheet written without them
+/// still reads back (`Sheet::from_json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-pub struct Metrics {
+pub struct SheetMetrics {
     pub rms_error_m: f64,
     pub max_error_m: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -197,6 +200,19 @@ pub struct Metrics {
     pub saturation_share: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limit_cycle: Option<bool>,
+}
+
+impl From<&sim_core::metrics::Metrics> for SheetMetrics {
+    fn from(m: &sim_core::metrics::Metrics) -> Self {
+        Self {
+            rms_error_m: m.rms_error_m,
+            max_error_m: m.max_error_m,
+            steady_state_error_m: Some(m.steady_state_error_m),
+            rms_u: Some(m.rms_u),
+            saturation_share: Some(m.saturation_share),
+            limit_cycle: Some(m.limit_cycle_detected),
+        }
+    }
 }
 
 /// The reference program the metrics were achieved on.
@@ -216,7 +232,7 @@ pub struct Program {
 pub struct Benchmark {
     /// The benchmark controller as a scenario `controller` object.
     pub controller: serde_json::Value,
-    pub metrics: Metrics,
+    pub metrics: SheetMetrics,
 }
 
 /// A decimated trace of the final run for the printable plots.
@@ -261,10 +277,10 @@ pub struct SheetInput {
     pub model: DriveModel,
     pub tuning: MstaTuning,
     pub sensors: SensorScaling,
-    pub metrics: Metrics,
+    pub metrics: SheetMetrics,
     /// The same program with the exported blocks in `REAL` (binary32
     /// arithmetic) in the twin; `None` if that run failed.
-    pub single_precision: Option<Metrics>,
+    pub single_precision: Option<SheetMetrics>,
     pub program: Program,
     pub benchmark: Option<Benchmark>,
     /// The robustness check of these very parameters, if one was run.
@@ -306,12 +322,12 @@ pub struct Sheet {
     /// Raw-signal scaling of the sensors (absent in older sheets: defaults).
     #[serde(default)]
     pub sensors: SensorScaling,
-    pub metrics: Metrics,
+    pub metrics: SheetMetrics,
     /// The metrics of the same program with the controller computed in
     /// binary32, as the `REAL` export does on a 32-bit PLC (absent in older
     /// sheets).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub single_precision: Option<Metrics>,
+    pub single_precision: Option<SheetMetrics>,
     pub program: Program,
     #[serde(default)]
     pub benchmark: Option<Benchmark>,

@@ -50,7 +50,7 @@ pub(crate) fn sample_input() -> SheetInput {
             error_unit_m: 1e-3,
             control_period_s: 1e-3,
         },
-        metrics: Metrics {
+        metrics: SheetMetrics {
             rms_error_m: 4.2e-4,
             max_error_m: 1.3e-3,
             steady_state_error_m: Some(1e-5),
@@ -64,7 +64,7 @@ pub(crate) fn sample_input() -> SheetInput {
         },
         benchmark: Some(Benchmark {
             controller: serde_json::json!({"kind": "pi", "kp": 4.0}),
-            metrics: Metrics {
+            metrics: SheetMetrics {
                 rms_error_m: 1.1e-3,
                 max_error_m: 3.5e-3,
                 ..Default::default()
