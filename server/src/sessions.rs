@@ -16,7 +16,7 @@ use crate::live::{Command, LiveHandle, PlantFactory, RunnerConfig, StartError};
 use crate::state::AppState;
 use crate::store::sessions::{ModifyFn, count_log};
 use crate::store::{NewLogEntry, SessionRecord, now_ms};
-use crate::wizard::{self, Facts, Need};
+use crate::wizard::{self, Facts, Need, WizardStep};
 
 /// Body of `PATCH /api/v1/sessions/{id}`; every field optional.
 #[derive(Debug, Default, Deserialize, ToSchema)]
@@ -104,7 +104,7 @@ pub async fn create(
         name,
         scenario,
         param_set: 0,
-        wizard_step: wizard::STEPS[0].into(),
+        wizard_step: WizardStep::Setup.slug().into(),
         speed,
         created_ms: now,
         updated_ms: now,
@@ -271,8 +271,9 @@ pub fn needs(
 ) -> Result<Vec<Need>, ApiError> {
     let (runs, verifies) = facts_counts(tx, rec)?;
     let controller = engine::controller_of(&rec.scenario);
-    let program_blocker = match rec.wizard_step.as_str() {
-        "step1" => crate::axis_check::blocker_of(&rec.scenario, resolver),
+    let step = step_of(rec);
+    let program_blocker = match step {
+        WizardStep::Step1 => crate::axis_check::blocker_of(&rec.scenario, resolver),
         _ => None,
     };
     let facts = Facts {
@@ -281,7 +282,7 @@ pub fn needs(
         verifies_with_current_params: verifies,
         program_blocker,
     };
-    Ok(wizard::needs_to_leave(&rec.wizard_step, &facts))
+    Ok(wizard::needs_to_leave(step, &facts))
 }
 
 /// Move to `target` (one step forward with checks, or any step back).
@@ -295,13 +296,13 @@ fn move_wizard(
     let bad = || {
         ApiError::unprocessable(
             "invalid_step",
-            format!("unknown step; steps are {}", wizard::STEPS.join(", ")),
+            format!("unknown step; steps are {}", WizardStep::slugs().join(", ")),
         )
         .field("wizard_step")
     };
-    let to = wizard::index(target).ok_or_else(bad)?;
-    let from = wizard::index(&rec.wizard_step).unwrap_or(0);
-    if to > from + 1 {
+    let to = WizardStep::parse(target).ok_or_else(bad)?;
+    let from = step_of(rec);
+    if to.index() > from.index() + 1 {
         return Err(ApiError::conflict(
             "step_skipped",
             format!(
@@ -311,8 +312,8 @@ fn move_wizard(
         )
         .field("wizard_step"));
     }
-    if to == from + 1 {
-        if from == 0 {
+    if Some(to) == from.next() {
+        if from == WizardStep::Setup {
             validate(state, &rec.scenario, "scenario")?;
         }
         if let Some(n) = needs(tx, rec, state.resolver.as_ref())?
@@ -330,12 +331,18 @@ fn move_wizard(
         "wizard",
         json!({ "from": rec.wizard_step, "to": target }),
     ));
-    rec.wizard_step = target.to_string();
+    rec.wizard_step = to.slug().to_string();
     let current = engine::controller_of(&rec.scenario);
-    if let Some(c) = wizard::arrival_controller(target, from, &current).filter(|c| *c != current) {
+    if let Some(c) = wizard::arrival_controller(to, from, &current).filter(|c| *c != current) {
         return change_controller(state, rec, &c, Source::Wizard, log).map(Some);
     }
     Ok(None)
+}
+
+/// The session's step. The store holds only slugs this server wrote; one it
+/// cannot read (a hand-edited database) counts as the first step, as before.
+pub fn step_of(rec: &SessionRecord) -> WizardStep {
+    WizardStep::parse(&rec.wizard_step).unwrap_or(WizardStep::Setup)
 }
 
 /// `next` or `back` from the current step.
@@ -345,11 +352,10 @@ pub async fn wizard_move(
     forward: bool,
 ) -> Result<SessionRecord, ApiError> {
     let rec = get(state, id).await?;
-    let i = wizard::index(&rec.wizard_step).unwrap_or(0);
-    let target = match (forward, i) {
-        (true, i) if i + 1 < wizard::STEPS.len() => wizard::STEPS[i + 1],
-        (false, i) if i > 0 => wizard::STEPS[i - 1],
-        _ => {
+    let here = step_of(&rec);
+    let target = match if forward { here.next() } else { here.prev() } {
+        Some(t) => t.slug(),
+        None => {
             return Err(ApiError::conflict(
                 "no_such_step",
                 format!(

@@ -5,15 +5,7 @@ use serde::Serialize;
 use serde_json::{Value, json};
 use utoipa::ToSchema;
 
-/// Wizard steps in order.
-pub const STEPS: [&str; 7] = [
-    "setup", "step1", "step2", "step3", "step4", "verify", "export",
-];
-
-/// Index of a step name.
-pub fn index(step: &str) -> Option<usize> {
-    STEPS.iter().position(|s| *s == step)
-}
+pub use web::steps::WizardStep;
 
 /// One requirement for leaving a step, with whether it holds.
 #[derive(Debug, Clone, Serialize, ToSchema)]
@@ -53,7 +45,7 @@ fn is_msta(c: &Value) -> bool {
 }
 
 /// What must hold before leaving `step` forwards.
-pub fn needs_to_leave(step: &str, f: &Facts<'_>) -> Vec<Need> {
+pub fn needs_to_leave(step: WizardStep, f: &Facts<'_>) -> Vec<Need> {
     let c = f.controller;
     let tried = need(
         "run the program with the current parameters at least once (live stream or POST …/evaluate)",
@@ -72,12 +64,13 @@ pub fn needs_to_leave(step: &str, f: &Facts<'_>) -> Vec<Need> {
         f.program_blocker.is_none(),
     );
     match step {
-        "step1" => vec![followable],
-        "step2" => vec![
+        WizardStep::Setup | WizardStep::Export => vec![],
+        WizardStep::Step1 => vec![followable],
+        WizardStep::Step2 => vec![
             need("controller is M-STA", "controller.kind", is_msta(c)),
             tried,
         ],
-        "step3" => vec![
+        WizardStep::Step3 => vec![
             need("controller is M-STA", "controller.kind", is_msta(c)),
             need(
                 "integral window δ_isw > 0 is set (SPEC §1 step 3)",
@@ -86,16 +79,15 @@ pub fn needs_to_leave(step: &str, f: &Facts<'_>) -> Vec<Need> {
             ),
             tried,
         ],
-        "step4" => vec![
+        WizardStep::Step4 => vec![
             need("controller is M-STA", "controller.kind", is_msta(c)),
             tried,
         ],
-        "verify" => vec![need(
+        WizardStep::Verify => vec![need(
             "verification (POST …/verify) was run with the current parameters",
             "controller",
             f.verifies_with_current_params > 0,
         )],
-        _ => vec![],
     }
 }
 
@@ -125,53 +117,15 @@ pub fn step2_controller(current: &Value) -> Value {
 /// (Next, Back, a tab, the API; issue #11): step 2 runs δ = 100 and
 /// δ_isw = 0 (SPEC §1 step 2); step 3, reached back from step 4, runs
 /// δ = 100 again with γ̄ and δ_isw kept. `None`: the step changes nothing.
-pub fn arrival_controller(target: &str, from: usize, current: &Value) -> Option<Value> {
+pub fn arrival_controller(target: WizardStep, from: WizardStep, current: &Value) -> Option<Value> {
     match target {
-        "step2" => Some(step2_controller(current)),
-        "step3" if from > 3 && is_msta(current) => {
+        WizardStep::Step2 => Some(step2_controller(current)),
+        WizardStep::Step3 if from > WizardStep::Step3 && is_msta(current) => {
             let mut c = current.clone();
             c["delta"] = json!(100.0);
             Some(c)
         }
         _ => None,
-    }
-}
-
-/// Guidance text of each step (SPEC §1, §8).
-pub fn guidance(step: &str) -> (&'static str, &'static str) {
-    match step {
-        "setup" => (
-            "Axis set-up",
-            "Pick the valve from the catalogue (or enter it inline), enter the cylinder, load, \
-             supply and the reference program. The server validates every value.",
-        ),
-        "step1" => (
-            "Step 1: data-sheet values",
-            "Check K̂_vA, A_A, μ and σ derived from the valve and cylinder data sheets, the \
-             resulting range of the gain estimate Ĝ, the linear model and the critical position.",
-        ),
-        "step2" => (
-            "Step 2: γ̄",
-            "With δ = 100 and δ_isw = 0, increase γ̄ until the tracking is satisfactory without \
-             oscillation; watch the error and valve-input plots.",
-        ),
-        "step3" => (
-            "Step 3: δ_isw",
-            "Set the integral window δ_isw so that the steady-state error at stationary reference \
-             is removed (0.2 mm is a reasonable start).",
-        ),
-        "step4" => (
-            "Step 4: δ",
-            "Reduce δ until the performance is satisfactory (the seed uses δ = 8).",
-        ),
-        "verify" => (
-            "Verify",
-            "Compare the M-STA with the automatically designed PI benchmark on the same program.",
-        ),
-        _ => (
-            "Export",
-            "Export the parameter sheet for the drive controller (JSON, CSV, HTML, ST).",
-        ),
     }
 }
 
@@ -188,7 +142,7 @@ mod tests {
             verifies_with_current_params: 0,
             program_blocker: None,
         };
-        let needs = needs_to_leave("step3", &f);
+        let needs = needs_to_leave(WizardStep::Step3, &f);
         assert_eq!(needs.iter().filter(|n| !n.ok).count(), 1);
         assert_eq!(
             needs.iter().find(|n| !n.ok).unwrap().field,
@@ -207,7 +161,6 @@ mod tests {
         assert_eq!(s["integral_window_m"].as_f64(), Some(0.0));
         let pi = json!({"kind": "pi", "kp": 4});
         assert_eq!(step2_controller(&pi)["gamma_bar"].as_f64(), Some(1.0));
-        assert_eq!(index("verify"), Some(5));
     }
 
     /// Issue #11: revisiting step 2 from step 4 said "δ = 100 fixed" while
@@ -216,7 +169,7 @@ mod tests {
     fn arriving_back_at_steps_2_and_3_restores_their_rules() {
         let c =
             json!({"kind": "msta", "gamma_bar": 6.0, "delta": 4.6, "integral_window_m": 0.0002});
-        let s2 = arrival_controller("step2", 4, &c).expect("rule");
+        let s2 = arrival_controller(WizardStep::Step2, WizardStep::Step4, &c).expect("rule");
         assert_eq!(
             (
                 s2["delta"].as_f64(),
@@ -225,13 +178,13 @@ mod tests {
             ),
             (Some(100.0), Some(0.0), Some(6.0))
         );
-        let s3 = arrival_controller("step3", 4, &c).expect("rule");
+        let s3 = arrival_controller(WizardStep::Step3, WizardStep::Step4, &c).expect("rule");
         assert_eq!(
             (s3["delta"].as_f64(), s3["integral_window_m"].as_f64()),
             (Some(100.0), Some(0.0002))
         );
-        assert!(arrival_controller("step3", 2, &c).is_none());
-        assert!(arrival_controller("step4", 3, &c).is_none());
+        assert!(arrival_controller(WizardStep::Step3, WizardStep::Step2, &c).is_none());
+        assert!(arrival_controller(WizardStep::Step4, WizardStep::Step3, &c).is_none());
     }
 
     #[test]
@@ -246,7 +199,7 @@ mod tests {
                 way_out: "bigger valve".into(),
             }),
         };
-        let n = needs_to_leave("step1", &f);
+        let n = needs_to_leave(WizardStep::Step1, &f);
         assert!(!n[0].ok && n[0].what.contains("too fast") && n[0].what.contains("bigger valve"));
         assert_eq!(n[0].field, "reference");
     }

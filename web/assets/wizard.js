@@ -10,7 +10,9 @@
   const page = body.dataset.page;
   const sid = body.dataset.session;
   const step = body.dataset.step;
-  const STEPS = ["setup", "step1", "step2", "step3", "step4", "verify", "export"];
+  // The step list comes from the server (web::steps::WizardStep via the
+  // page's data-steps); pages without steps have none.
+  const STEPS = (body.dataset.steps || "").split(" ").filter(Boolean);
   const esc = (s) => String(s == null ? "" : s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" }[c]));
 
   // ---------- errors ----------

@@ -6,6 +6,7 @@
 pub mod assets;
 mod pages;
 pub mod sheet;
+pub mod steps;
 
 use axum::Router;
 use axum::routing::get;

@@ -8,16 +8,7 @@ use axum::extract::Path;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Redirect, Response};
 
-/// The wizard's steps in order: URL slug and navigation label.
-pub const STEPS: [(&str, &str); 7] = [
-    ("setup", "Axis setup"),
-    ("step1", "1 · Data sheet"),
-    ("step2", "2 · γ̄"),
-    ("step3", "3 · δ_isw"),
-    ("step4", "4 · δ"),
-    ("verify", "Verify"),
-    ("export", "Export"),
-];
+use crate::steps::WizardStep;
 
 /// One entry of the step navigation.
 pub struct NavItem {
@@ -38,6 +29,8 @@ pub struct WizardPage {
     pub version: &'static str,
     pub session_id: String,
     pub step: &'static str,
+    /// Every step's slug in order, space-separated: the script's list.
+    pub steps: String,
     pub title: &'static str,
     pub nav: Vec<NavItem>,
     pub prev: Option<&'static str>,
@@ -80,23 +73,24 @@ pub struct ResumePage {
 }
 
 fn page(session_id: String, step: &str) -> Option<WizardPage> {
-    let i = STEPS.iter().position(|(s, _)| *s == step)?;
-    let nav = STEPS
+    let here = WizardStep::parse(step)?;
+    let nav = WizardStep::ALL
         .iter()
-        .map(|(slug, label)| NavItem {
-            slug,
-            label,
-            current: *slug == step,
+        .map(|s| NavItem {
+            slug: s.slug(),
+            label: s.label(),
+            current: *s == here,
         })
         .collect();
     Some(WizardPage {
         version: env!("CARGO_PKG_VERSION"),
         session_id,
-        step: STEPS[i].0,
-        title: STEPS[i].1,
+        step: here.slug(),
+        steps: WizardStep::slugs().join(" "),
+        title: here.label(),
         nav,
-        prev: i.checked_sub(1).map(|k| STEPS[k].0),
-        next: STEPS.get(i + 1).map(|s| s.0),
+        prev: here.prev().map(WizardStep::slug),
+        next: here.next().map(WizardStep::slug),
     })
 }
 

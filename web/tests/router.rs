@@ -44,7 +44,15 @@ async fn index_and_every_step_render() {
         assert!(body.contains(marker), "{step} lacks {marker}");
         assert!(body.contains("data-session=\"s-123\""), "{step}");
         assert!(body.contains("aria-current=\"step\""), "{step}");
+        // The script's step list is the server's enum, in order.
+        let steps = web::steps::WizardStep::slugs().join(" ");
+        assert!(body.contains(&format!("data-steps=\"{steps}\"")), "{step}");
     }
+    assert_eq!(
+        web::steps::WizardStep::ALL.len(),
+        7,
+        "a step without a page test"
+    );
 }
 
 #[tokio::test]

@@ -14,7 +14,7 @@ use super::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::sessions::{self, SessionPatch, Source};
 use crate::state::AppState;
 use crate::store::{LogEntry, LogOrder, SessionRecord};
-use crate::wizard::{self, Need};
+use crate::wizard::{Need, WizardStep};
 
 /// Body of `POST /api/v1/sessions`.
 #[derive(Debug, Deserialize, ToSchema)]
@@ -265,10 +265,11 @@ pub async fn step(
         .ok_or_else(|| ApiError::not_found("session"))?;
     let needs = needs?;
     let derived = derived(&state, &rec.scenario).await?;
-    let (title, guidance) = wizard::guidance(&rec.wizard_step);
+    let here = sessions::step_of(&rec);
+    let (title, guidance) = here.guidance();
     Ok(Json(StepView {
-        index: wizard::index(&rec.wizard_step).unwrap_or(0),
-        steps: wizard::STEPS.to_vec(),
+        index: here.index(),
+        steps: WizardStep::slugs(),
         controller: crate::engine::controller_of(&rec.scenario),
         step: rec.wizard_step,
         title,
