@@ -31,6 +31,10 @@ pub struct Limits {
     /// bytes (the response names the next page's cursor).
     #[arg(long, env = "HYDROTUNE_MAX_LOG_PAGE_BYTES", default_value_t = 4 << 20)]
     pub max_log_page_bytes: usize,
+    /// `cycle_metrics` log rows kept per session: a live run logs one per
+    /// pass of its program; older ones are deleted (other kinds never are).
+    #[arg(long, env = "HYDROTUNE_MAX_CYCLE_ROWS", default_value_t = 2000)]
+    pub max_cycle_rows: usize,
     /// Cost ceiling of one batch run: control periods simulated
     /// (sim.duration_s ÷ sim.control_period_s); ~1.3 µs of CPU each here.
     #[arg(long, env = "HYDROTUNE_MAX_SIM_STEPS", default_value_t = 2_000_000)]

@@ -13,7 +13,7 @@ use sim_core::metrics::MetricsAccumulator;
 use sim_core::reference::ReferenceProgram;
 use sim_core::{RunOptions, Sample, Scenario, ScenarioError, Simulation, ValveResolver};
 
-use crate::live::LivePlant;
+use crate::live::{LivePlant, LivePlantError};
 
 /// The built-in valve catalogue as a resolver for `axis.valve.catalog_id`.
 struct Builtin;
@@ -65,8 +65,8 @@ pub struct SimPlant {
 }
 
 impl SimPlant {
-    pub fn new(scenario: &Scenario) -> Result<Self, String> {
-        let mut sim = Simulation::new(scenario).map_err(|e| e.to_string())?;
+    pub fn new(scenario: &Scenario) -> Result<Self, LivePlantError> {
+        let mut sim = Simulation::new(scenario).map_err(LivePlantError::Build)?;
         sim.set_cyclic(true);
         let single = scenario.reference.single_pass();
         let period = scenario.sim.control_period_s;
@@ -91,8 +91,8 @@ impl LivePlant for SimPlant {
         self.sim.time_s()
     }
 
-    fn step(&mut self) -> Result<Sample, String> {
-        let s = self.sim.step().map_err(|e| e.to_string())?;
+    fn step(&mut self) -> Result<Sample, LivePlantError> {
+        let s = self.sim.step()?;
         // Same cycle assignment as sim::run (a sample at a pass boundary opens the next pass).
         let c = (s.t_s / self.pass_s + 1e-9).floor() as u64;
         if c != self.cycle {
@@ -104,8 +104,8 @@ impl LivePlant for SimPlant {
         Ok(s)
     }
 
-    fn set_controller(&mut self, config: &ControllerConfig) -> Result<(), String> {
-        self.sim.set_controller(config).map_err(|e| e.to_string())
+    fn set_controller(&mut self, config: &ControllerConfig) -> Result<(), LivePlantError> {
+        Ok(self.sim.set_controller(config)?)
     }
 
     fn take_cycle_metrics(&mut self) -> Option<Value> {

@@ -35,7 +35,8 @@ pub async fn serve_with_listener(
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> anyhow::Result<()> {
     config.bound = Some(listener.local_addr()?);
-    let store = store::Store::open(&config.data_dir)?;
+    let store =
+        store::Store::open(&config.data_dir)?.with_max_cycle_rows(config.limits.max_cycle_rows);
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let limits = listen::ConnLimits::from_limits(&config.limits);
     let users = user_catalog::UserCatalog::open(&config.data_dir)
@@ -50,7 +51,7 @@ pub async fn serve_with_listener(
     tokio::spawn(async move {
         shutdown.await;
         tracing::info!("shutting down: stopping live simulations");
-        live.stop_all("server shutting down");
+        live.stop_all(live::StopReason::ShuttingDown);
         jobs.cancel_all();
         let _ = stopper.send(true);
     });

@@ -12,7 +12,7 @@ use utoipa::ToSchema;
 
 use crate::engine;
 use crate::http::error::ApiError;
-use crate::live::{Command, LiveHandle, PlantFactory, RunnerConfig, StartError};
+use crate::live::{Attached, Command, OnCycle, PlantFactory, RunnerConfig, StartError, StopReason};
 use crate::state::AppState;
 use crate::store::sessions::{ModifyFn, count_log};
 use crate::store::{NewLogEntry, SessionRecord, now_ms};
@@ -173,14 +173,15 @@ pub async fn patch(
             let sc = change_controller(&st, rec, &c, source, &mut log)?;
             after.new_controller = Some(sc);
         }
-        if let Some(n) = name {
+        // Setting what is already set changes nothing and logs nothing.
+        if let Some(n) = name.filter(|n| *n != rec.name) {
             log.push(NewLogEntry::new(
                 "rename",
                 json!({ "from": rec.name, "to": n }),
             ));
             rec.name = n;
         }
-        if let Some(s) = speed {
+        if let Some(s) = speed.filter(|s| *s != rec.speed) {
             log.push(NewLogEntry::new("speed", json!({ "speed": s })));
             rec.speed = s;
             after.speed = Some(s);
@@ -223,7 +224,7 @@ fn change_controller(
 
 fn apply_after(state: &AppState, rec: &SessionRecord, after: After) {
     if after.restart {
-        state.live.stop(&rec.id, "restart: scenario changed");
+        state.live.stop(&rec.id, StopReason::ScenarioChanged);
         return;
     }
     let Some(h) = state.live.get(&rec.id) else {
@@ -374,14 +375,15 @@ pub async fn wizard_move(
     patch(state, id, p, Source::Wizard).await
 }
 
-/// The session's live simulation, started if idle (SPEC §7.1 stream).
-pub async fn ensure_live(state: &AppState, id: &str) -> Result<LiveHandle, ApiError> {
-    if let Some(h) = state.live.get(id) {
-        return Ok(h);
+/// Attach a viewer to the session's live simulation, started if idle
+/// (SPEC §7.1 stream).
+pub async fn ensure_live(state: &AppState, id: &str) -> Result<Attached, ApiError> {
+    let limits = &state.config.limits;
+    if let Some(running) = state.live.attach_running(id, limits.max_viewers) {
+        return running.map_err(live_start_error);
     }
     let rec = get(state, id).await?;
     let scenario = validate(state, &rec.scenario, "scenario")?;
-    let limits = &state.config.limits;
     let cfg = RunnerConfig {
         session_id: rec.id.clone(),
         param_set: rec.param_set,
@@ -397,30 +399,40 @@ pub async fn ensure_live(state: &AppState, id: &str) -> Result<LiveHandle, ApiEr
         let factory: PlantFactory = Box::new(move || {
             engine::SimPlant::new(&scenario).map(|p| Box::new(p) as Box<dyn crate::live::LivePlant>)
         });
-        let on_cycle = Box::new(move |cycle: u64, param_set: i64, metrics: Value| {
+        let on_cycle: OnCycle = Box::new(move |cycle: u64, param_set: i64, metrics: Value| {
             let e = NewLogEntry::new(
                 "cycle_metrics",
                 json!({ "cycle": cycle, "metrics": metrics }),
             );
             store.submit_log(sid.clone(), param_set, vec![e]);
         });
-        (
-            cfg,
-            factory,
-            on_cycle as Box<dyn FnMut(u64, i64, Value) + Send>,
-        )
+        (cfg, factory, on_cycle)
     };
-    state.live.ensure(id, make).map_err(|e| match e {
-        StartError::Full(n) => {
-            ApiError::too_busy(format!("{n} live simulations are running (--max-live)"))
-        }
+    state
+        .live
+        .attach(id, limits.max_viewers, make)
+        .map_err(live_start_error)
+}
+
+fn live_start_error(e: StartError) -> ApiError {
+    // No Retry-After: a slot frees when a viewer leaves, which no server
+    // can predict (issue #17 item 9).
+    match e {
+        StartError::Full(n) => ApiError::too_busy_until_a_viewer_leaves(format!(
+            "{n} live simulations are running, each with a viewer (--max-live); \
+             a slot frees as soon as the last viewer of one leaves"
+        )),
+        StartError::TooManyViewers(n) => ApiError::too_busy_until_a_viewer_leaves(format!(
+            "this session already has {n} viewers (--max-viewers)"
+        )),
+        StartError::ShuttingDown => ApiError::unavailable("the server is shutting down"),
         StartError::Spawn => ApiError::unavailable("could not start a live simulation thread"),
-    })
+    }
 }
 
 /// Delete a session and stop its live simulation.
 pub async fn delete(state: &AppState, id: &str) -> Result<(), ApiError> {
-    state.live.stop(id, "session deleted");
+    state.live.stop(id, StopReason::SessionDeleted);
     state.jobs.cancel_session(id);
     if state.store.delete_session(id.to_string()).await? {
         Ok(())

@@ -42,6 +42,15 @@ impl AppState {
         self
     }
 
+    /// Live runs started from now on take their time from `clock` (tests
+    /// step a `ManualClock`).
+    pub fn with_live_clock(mut self, clock: Arc<dyn crate::live::Clock>) -> Self {
+        let limits = &self.config.limits;
+        let live = LiveRegistry::new(limits.max_live, limits.stream_buffer).with_clock(clock);
+        self.live = Arc::new(live);
+        self
+    }
+
     pub fn new(config: ServerConfig, store: Store, shutdown: watch::Receiver<bool>) -> Self {
         let limits = &config.limits;
         let live = LiveRegistry::new(limits.max_live, limits.stream_buffer);

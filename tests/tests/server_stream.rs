@@ -200,8 +200,106 @@ async fn unknown_session_and_live_limit_are_refused_before_the_upgrade() {
     next_of(&mut wa, "hello").await;
     let url = s.ws_url(&format!("/api/v1/sessions/{b}/stream"));
     match tokio_tungstenite::connect_async(url).await {
-        Err(tokio_tungstenite::tungstenite::Error::Http(r)) => assert_eq!(r.status(), 429),
+        Err(tokio_tungstenite::tungstenite::Error::Http(r)) => {
+            assert_eq!(r.status(), 429);
+            // A slot frees when a viewer leaves: no time would be true.
+            assert_eq!(r.headers().get("retry-after"), None);
+        }
         other => panic!("expected 429, got {:?}", other.map(|_| ())),
+    }
+    // Issue #17 item 9: the slot is free once a's last viewer has left (it
+    // was held for the 60 s idle timeout). The server counts the viewer out
+    // before it answers the close, so no waiting is needed.
+    wa.close(None).await.unwrap();
+    while let Some(Ok(_)) = wa.next().await {}
+    let mut wb = connect(&s, &b).await;
+    next_of(&mut wb, "frame").await;
+}
+
+/// Everything a viewer receives up to the close frame: (last JSON text,
+/// close code; `None` if the socket ended without a close frame).
+async fn read_to_close(mut ws: Ws) -> (Value, Option<u16>) {
+    use tokio_tungstenite::tungstenite::Message;
+    let mut last = Value::Null;
+    loop {
+        match tokio::time::timeout(PATIENCE, ws.next()).await {
+            Ok(Some(Ok(Message::Text(t)))) => last = serde_json::from_str(t.as_str()).unwrap(),
+            Ok(Some(Ok(Message::Close(f)))) => return (last, f.map(|f| u16::from(f.code))),
+            Ok(Some(Ok(_))) => {}
+            Ok(Some(Err(_)) | None) | Err(_) => return (last, None),
+        }
+    }
+}
+
+/// Issue #17 item 9 against the real binary: SIGTERM with 60 viewers on 4
+/// sessions. Every viewer's last message is the final status (stopped,
+/// reason `shutdown`) and then comes a close frame 1001 "going away" (the
+/// probe found 53/60 and 43/60; the close frame had no code).
+#[tokio::test]
+async fn sigterm_gives_every_viewer_the_final_status_and_a_close_frame() {
+    let mut s = Server::start(&[]);
+    let mut ids = Vec::new();
+    for _ in 0..4 {
+        ids.push(create_session(&s, "axis2_tc1", 1.0).await);
+    }
+    let mut viewers = Vec::new();
+    for i in 0..60 {
+        let mut ws = connect(&s, &ids[i % 4]).await;
+        next_of(&mut ws, "hello").await;
+        viewers.push(ws);
+    }
+    let readers: Vec<_> = viewers
+        .into_iter()
+        .map(|ws| tokio::spawn(read_to_close(ws)))
+        .collect();
+    let exit = tokio::task::spawn_blocking(move || s.terminate());
+    let (mut told, mut closed) = (0, 0);
+    let mut wrong = Vec::new();
+    for (n, r) in readers.into_iter().enumerate() {
+        let (last, close) = r.await.unwrap();
+        let final_status = last["type"] == "status"
+            && last["state"] == "stopped"
+            && last["reason"] == "shutdown"
+            && last["message"] == "server shutting down";
+        told += usize::from(final_status);
+        closed += usize::from(close == Some(1001));
+        if !final_status || close != Some(1001) {
+            wrong.push(format!("viewer {n}: last {last}, close {close:?}"));
+        }
+    }
+    assert_eq!(
+        (told, closed),
+        (60, 60),
+        "final status / close 1001 of 60: {wrong:?}"
+    );
+    assert!(exit.await.unwrap().success());
+}
+
+/// Issue #17 item 11: a client that breaks the protocol gets a close frame
+/// with the code RFC 6455 §7.4.1 names (it had none): 1002 for reserved
+/// bits, 1007 for text that is not UTF-8, 1009 for a frame over 64 KiB.
+#[tokio::test]
+async fn protocol_violations_are_closed_with_their_code() {
+    use futures_util::SinkExt;
+    use tokio_tungstenite::tungstenite::Message;
+    use tokio_tungstenite::tungstenite::protocol::frame::Frame;
+    use tokio_tungstenite::tungstenite::protocol::frame::coding::{Data, OpCode};
+    let s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1", 1.0).await;
+    let text_frame = |payload: Vec<u8>| Frame::message(payload, OpCode::Data(Data::Text), true);
+    let mut reserved = text_frame(b"{}".to_vec());
+    reserved.header_mut().rsv1 = true;
+    let cases = [
+        (reserved, 1002),
+        (text_frame(vec![b'"', 0xff, 0xfe, b'"']), 1007),
+        (text_frame(vec![b' '; 64 * 1024 + 1]), 1009),
+    ];
+    for (frame, code) in cases {
+        let mut ws = connect(&s, &id).await;
+        next_of(&mut ws, "hello").await;
+        ws.send(Message::Frame(frame)).await.unwrap();
+        let (_, close) = read_to_close(ws).await;
+        assert_eq!(close, Some(code));
     }
 }
 

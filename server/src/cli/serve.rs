@@ -142,6 +142,9 @@ fn check_limits(l: &Limits) -> Result<(), CliError> {
     if l.max_sim_steps == 0 {
         return bad("max-sim-steps", "at least 1");
     }
+    if l.max_cycle_rows == 0 {
+        return bad("max-cycle-rows", "at least 1");
+    }
     if l.stream_buffer == 0 {
         return bad("stream-buffer", "at least 1");
     }

@@ -75,6 +75,12 @@ impl ApiError {
         e
     }
 
+    /// A limit that frees when a viewer leaves: no `Retry-After`, since no
+    /// time would be true.
+    pub fn too_busy_until_a_viewer_leaves(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::TOO_MANY_REQUESTS, "too_busy", message)
+    }
+
     pub fn unavailable(message: impl Into<String>) -> Self {
         let mut e = Self::new(StatusCode::SERVICE_UNAVAILABLE, "unavailable", message);
         e.retry_after_s = Some(1);

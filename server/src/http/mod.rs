@@ -42,7 +42,7 @@ use crate::state::AppState;
 use error::ApiError;
 
 pub use simulate::to_columns as trace_columns;
-pub use stream::{Incoming, serve_viewer};
+pub use stream::{Incoming, Outgoing, serve_viewer};
 
 #[derive(OpenApi)]
 #[openapi(

@@ -87,7 +87,7 @@ fn live_view(state: &AppState, id: &str) -> LiveView {
                 sim_time_s: s.sim_time_s,
                 cycles: s.cycles,
                 realtime_factor: s.realtime_factor,
-                message: s.message,
+                message: s.message(),
             }
         }
         None => LiveView {

@@ -62,19 +62,19 @@ pub async fn sheet(
     let rec = sessions::get(&state, &id).await?;
     let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
     require_msta(&scenario)?;
-    let log = state
-        .store
-        .read_log(rec.id.clone(), 0, 10_000, None, LogOrder::OldestFirst)
-        .await?;
+    let log = sheet_log(&state, &rec.id).await?;
     let ctx = context(
         &rec,
         &log,
         &scenario.controller,
         &state.user_catalog.catalog(),
     );
+    // The latest verify is of the highest parameter set verified so far.
     let verified = log
+        .evidence
         .iter()
-        .any(|e| e.kind == "verify" && e.param_set == rec.param_set);
+        .find(|e| e.kind == "verify")
+        .is_some_and(|e| e.param_set == rec.param_set);
     let calibration = super::identification::calibration_in_force(&state, &rec)
         .await?
         .map(sheet_calibration);
@@ -187,9 +187,49 @@ fn respond(name: &str, format: Format, precision: Precision, text: String) -> Re
 
 /// Session name, id, the latest PI benchmark, the robustness check of the
 /// current controller and the commissioning log.
+/// What the sheet reads of the log, newest first, each part within the
+/// `--max-log-page-bytes` budget (issue #17: it read up to 10 000 entries
+/// whatever they weighed).
+struct SheetLog {
+    /// The latest entries the sheet cites: verify, robustness, sweeps.
+    evidence: Vec<StoredEntry>,
+    /// The latest entries of every kind but `cycle_metrics`, for the log
+    /// section; `omitted` if older ones did not fit.
+    recent: Vec<StoredEntry>,
+    omitted: bool,
+}
+
+/// Entries of each part at most (the wizard's log is hundreds long).
+const SHEET_LOG_ENTRIES: i64 = 10_000;
+
+async fn sheet_log(state: &AppState, id: &str) -> Result<SheetLog, ApiError> {
+    let budget = state.config.limits.max_log_page_bytes;
+    let cited = ["verify", "robustness", "tuning_sweep"].map(String::from);
+    let evidence = state
+        .store
+        .read_log_page(
+            id.to_string(),
+            (0, None),
+            SHEET_LOG_ENTRIES,
+            cited.to_vec(),
+            LogOrder::NewestFirst,
+            budget,
+        )
+        .await?;
+    let recent = state
+        .store
+        .read_recent_log_except(id.to_string(), "cycle_metrics", SHEET_LOG_ENTRIES, budget)
+        .await?;
+    Ok(SheetLog {
+        evidence: evidence.entries,
+        omitted: recent.next.is_some(),
+        recent: recent.entries,
+    })
+}
+
 fn context(
     rec: &SessionRecord,
-    log: &[StoredEntry],
+    log: &SheetLog,
     current: &ControllerConfig,
     cat: &valve_catalog::Catalog,
 ) -> Context {
@@ -199,17 +239,13 @@ fn context(
         session_name: Some(rec.name.clone()),
         valve: catalog_valve(&rec.scenario, cat),
         benchmark: log
+            .evidence
             .iter()
-            .rev()
             .find(|e| e.kind == "verify")
             .and_then(|e| benchmark(&e.data)),
-        robustness: robustness_of(log, current),
-        choices: choices_of(log, current),
-        log: log
-            .iter()
-            .filter(|e| e.kind != "cycle_metrics")
-            .map(log_line)
-            .collect(),
+        robustness: robustness_of(&log.evidence, current),
+        choices: choices_of(&log.evidence, current),
+        log: log_lines(log),
         ..Context::default()
     }
 }
@@ -245,6 +281,25 @@ fn sheet_calibration(c: crate::calibration::CalibrationInfo) -> sheet::Calibrati
     }
 }
 
+/// The log section, oldest first; a first line says when older entries
+/// did not fit the budget (the full log is `GET …/log`, paged).
+fn log_lines(log: &SheetLog) -> Vec<LogEntry> {
+    let mut lines: Vec<LogEntry> = log.recent.iter().rev().map(log_line).collect();
+    if log.omitted {
+        let at = lines.first().map(|l| l.at.clone()).unwrap_or_default();
+        let text = "earlier entries omitted (over --max-log-page-bytes); the session's GET …/log pages through the whole log";
+        lines.insert(
+            0,
+            LogEntry {
+                at,
+                step: "log".into(),
+                text: text.into(),
+            },
+        );
+    }
+    lines
+}
+
 /// The catalogue entry of `axis.valve.catalog_id` with its sources, if any.
 fn catalog_valve(doc: &Value, cat: &valve_catalog::Catalog) -> Option<sheet::Component> {
     let id = doc.pointer("/axis/valve/catalog_id")?.as_str()?;
@@ -261,18 +316,19 @@ fn catalog_valve(doc: &Value, cat: &valve_catalog::Catalog) -> Option<sheet::Com
 }
 
 /// The latest `robustness` entry run with exactly `current` (the job logs
-/// the normalised controller it checked).
+/// the normalised controller it checked); `log` is newest first.
 fn robustness_of(log: &[StoredEntry], current: &ControllerConfig) -> Option<sheet::Robustness> {
     let current = serde_json::to_value(current).ok()?;
+    // Newest first.
     let entry = log
         .iter()
-        .rev()
         .find(|e| e.kind == "robustness" && e.data.get("controller") == Some(&current))?;
     let report: RobustnessReport = serde_json::from_value(entry.data.clone()).ok()?;
     Some(sheet::Robustness::from_report(&report))
 }
 
-/// The latest sweep of each step next to the exported value.
+/// The latest sweep of each step next to the exported value (`log`
+/// newest first).
 fn choices_of(log: &[StoredEntry], current: &ControllerConfig) -> Vec<sheet::StepChoice> {
     let Some(params) = MstaParams::from_config(current) else {
         return Vec::new();
@@ -281,7 +337,7 @@ fn choices_of(log: &[StoredEntry], current: &ControllerConfig) -> Vec<sheet::Ste
         .into_iter()
         .filter_map(|step| {
             let name = serde_json::to_value(step).ok()?;
-            let entry = log.iter().rev().find(|e| {
+            let entry = log.iter().find(|e| {
                 e.kind == "tuning_sweep" && e.data.pointer("/sweep/step") == Some(&name)
             })?;
             let rec: Recommendation =

@@ -9,7 +9,7 @@ use futures_util::{sink, stream};
 use serde_json::{Value, json};
 use tower::ServiceExt;
 
-use super::{Incoming, app, serve_viewer};
+use super::{Incoming, Outgoing, app, serve_viewer};
 use crate::config::ServerConfig;
 use crate::state::AppState;
 use crate::store::Store;
@@ -55,6 +55,38 @@ async fn new_session(state: &AppState) -> String {
     v["id"].as_str().unwrap().to_string()
 }
 
+fn patch(uri: &str, body: &Value) -> Request<Body> {
+    Request::patch(uri)
+        .header("content-type", "application/json")
+        .body(Body::from(body.to_string()))
+        .unwrap()
+}
+
+/// Issue #17 item 11: `PATCH {}` (and setting what is already set) keeps
+/// the revision and adds no log entry; a real change still bumps it.
+#[tokio::test]
+async fn a_patch_that_changes_nothing_keeps_the_revision_and_the_log() {
+    let s = state();
+    let id = new_session(&s).await;
+    let uri = format!("/api/v1/sessions/{id}");
+    let log = format!("/api/v1/sessions/{id}/log");
+    let (_, before) = call(&s, Request::get(&uri).body(Body::empty()).unwrap()).await;
+    let (_, log_before) = call(&s, Request::get(&log).body(Body::empty()).unwrap()).await;
+    let speed = before["speed"].clone();
+    for body in [json!({}), json!({"name": "a"}), json!({"speed": speed})] {
+        let (st, after) = call(&s, patch(&uri, &body)).await;
+        assert_eq!(st, StatusCode::OK, "{body}: {after}");
+        assert_eq!(after["revision"], before["revision"], "{body}");
+    }
+    let (_, log_after) = call(&s, Request::get(&log).body(Body::empty()).unwrap()).await;
+    assert_eq!(log_after, log_before);
+    let (_, renamed) = call(&s, patch(&uri, &json!({"name": "b"}))).await;
+    assert_eq!(
+        renamed["revision"].as_i64(),
+        before["revision"].as_i64().map(|r| r + 1)
+    );
+}
+
 #[tokio::test]
 async fn create_get_and_validation_errors_through_the_router() {
     let s = state();
@@ -93,18 +125,11 @@ async fn create_get_and_validation_errors_through_the_router() {
 async fn a_viewer_over_channels_gets_hello_frames_and_applies_commands() {
     let s = state();
     let id = new_session(&s).await;
-    let handle = crate::sessions::ensure_live(&s, &id).await.unwrap();
-    let (out_tx, mut out_rx) = tokio::sync::mpsc::channel::<Arc<str>>(1024);
-    let (in_tx, in_rx) = tokio::sync::mpsc::channel::<Incoming>(8);
-    let sink = Box::pin(sink::unfold(out_tx, |tx, m: Arc<str>| async move {
-        tx.send(m).await.map(|_| tx)
-    }));
-    let incoming = Box::pin(stream::unfold(in_rx, |mut rx| async move {
-        rx.recv().await.map(|m| (m, rx))
-    }));
-    let viewer = tokio::spawn(serve_viewer(s.clone(), id.clone(), handle, sink, incoming));
+    let live = crate::sessions::ensure_live(&s, &id).await.unwrap();
+    let (sink, mut out_rx, in_tx, incoming) = channel_socket();
+    let viewer = tokio::spawn(serve_viewer(s.clone(), id.clone(), live, sink, incoming));
     let mut next_of = async |ty: &str| loop {
-        let v: Value = serde_json::from_str(&out_rx.recv().await.unwrap()).unwrap();
+        let v = text_of(&out_rx.recv().await.unwrap());
         if v["type"] == ty {
             return v;
         }
@@ -113,14 +138,154 @@ async fn a_viewer_over_channels_gets_hello_frames_and_applies_commands() {
     assert_eq!(hello["columns"].as_array().unwrap().len(), 9);
     next_of("frame").await;
     let cmd = json!({"type": "set_controller", "controller": {"kind": "open_loop", "command": [[0.0, 0.1]]}});
-    in_tx.send(Incoming::Text(cmd.to_string())).await.unwrap();
+    in_tx.send(Incoming::Text(cmd.to_string())).unwrap();
     let c = next_of("controller").await;
     assert!(c["param_set"].as_i64().unwrap() > hello["param_set"].as_i64().unwrap());
-    in_tx.send(Incoming::Text("not json".into())).await.unwrap();
+    in_tx.send(Incoming::Text("not json".into())).unwrap();
     assert_eq!(next_of("error").await["code"], "malformed_json");
-    in_tx.send(Incoming::Closed).await.unwrap();
+    in_tx.send(Incoming::Closed).unwrap();
     viewer.await.unwrap();
-    s.live.stop_all("test over");
+    s.live.stop_all(crate::live::StopReason::ShuttingDown);
+}
+
+/// One viewer over channels, as the shutdown test drives it.
+struct ChannelViewer {
+    task: tokio::task::JoinHandle<()>,
+    out: tokio::sync::mpsc::UnboundedReceiver<Outgoing>,
+    input: tokio::sync::mpsc::UnboundedSender<Incoming>,
+}
+
+async fn channel_viewer(s: &AppState, id: &str) -> ChannelViewer {
+    let live = crate::sessions::ensure_live(s, id).await.unwrap();
+    let (sink, out, input, incoming) = channel_socket();
+    let task = tokio::spawn(serve_viewer(
+        s.clone(),
+        id.to_string(),
+        live,
+        sink,
+        incoming,
+    ));
+    ChannelViewer { task, out, input }
+}
+
+impl ChannelViewer {
+    async fn next_of(&mut self, ty: &str) -> Value {
+        loop {
+            let v = text_of(&self.out.recv().await.expect("viewer open"));
+            if v["type"] == ty {
+                return v;
+            }
+        }
+    }
+
+    /// Everything up to and including the close frame; answers it like a
+    /// browser does and waits for the viewer to end.
+    async fn until_closed(mut self) -> (Vec<Value>, (u16, &'static str)) {
+        let mut texts = Vec::new();
+        loop {
+            match self.out.recv().await.expect("a close frame before the end") {
+                Outgoing::Text(t) => texts.push(serde_json::from_str(&t).unwrap()),
+                Outgoing::Close(code, reason) => {
+                    self.input.send(Incoming::Closed).unwrap();
+                    self.task.await.unwrap();
+                    assert!(
+                        self.out.recv().await.is_none(),
+                        "nothing after the close frame"
+                    );
+                    return (texts, (code, reason));
+                }
+            }
+        }
+    }
+}
+
+/// Issue #17 item 9: at shutdown every viewer gets what its run said up to
+/// the end, the final `status` (stopped, reason `shutdown`) as its last
+/// message, then a close frame 1001 "going away" — 60 viewers of 4 running
+/// sessions, plus one whose run had stopped before (it is told why the
+/// stream closes now). Time is a `ManualClock`: the order is forced, not
+/// waited for. (Before: a viewer that saw the shutdown flag after its run
+/// had ended left without forwarding the final status, and the close frame
+/// had no code.)
+#[tokio::test]
+async fn shutdown_sends_every_viewer_the_final_status_then_close_1001() {
+    let clock = Arc::new(crate::live::ManualClock::default());
+    let (s, shutdown) = uncapped_state();
+    let s = s.with_live_clock(clock.clone());
+    let mut ids = Vec::new();
+    for _ in 0..5 {
+        ids.push(new_session(&s).await);
+    }
+    let mut viewers = Vec::new();
+    for i in 0..60 {
+        viewers.push(channel_viewer(&s, &ids[i % 4]).await);
+    }
+    let mut lone = channel_viewer(&s, &ids[4]).await;
+    for v in viewers.iter_mut().chain(std::iter::once(&mut lone)) {
+        v.next_of("hello").await;
+        // Every runner has started (and waits for the clock) once it said so.
+        while v.next_of("status").await["state"] != "running" {}
+    }
+    // A frame for everyone first, so the final status has something to follow.
+    let frame_period = std::time::Duration::from_millis(100);
+    clock.advance(frame_period);
+    for v in &mut viewers {
+        v.next_of("frame").await;
+    }
+    s.live.stop(&ids[4], crate::live::StopReason::IdleTimeout);
+    clock.advance(frame_period);
+    assert_eq!(lone.next_of("status").await["reason"], "idle_timeout");
+    // As `serve_with_listener` does it: stop every run, then raise the flag.
+    s.live.stop_all(crate::live::StopReason::ShuttingDown);
+    shutdown.send(true).unwrap();
+    clock.advance(frame_period);
+    viewers.push(lone);
+    for (n, v) in viewers.into_iter().enumerate() {
+        let (texts, close) = v.until_closed().await;
+        let last = texts.last().unwrap_or(&Value::Null);
+        assert_eq!(
+            (
+                last["type"].as_str(),
+                last["state"].as_str(),
+                last["reason"].as_str()
+            ),
+            (Some("status"), Some("stopped"), Some("shutdown")),
+            "viewer {n}: {texts:?}"
+        );
+        assert_eq!(last["message"], "server shutting down");
+        let finals = texts.iter().filter(|t| t["reason"] == "shutdown").count();
+        assert_eq!(finals, 1, "viewer {n}: one final status: {texts:?}");
+        assert_eq!(close, (1001, "server shutting down"), "viewer {n}");
+    }
+}
+
+/// A viewer's socket as channels: what the server sends comes out of the
+/// receiver, what the test sends goes into the sender.
+type ChannelSocket = (
+    std::pin::Pin<Box<dyn futures_util::Sink<Outgoing, Error = ()> + Send>>,
+    tokio::sync::mpsc::UnboundedReceiver<Outgoing>,
+    tokio::sync::mpsc::UnboundedSender<Incoming>,
+    std::pin::Pin<Box<dyn futures_util::Stream<Item = Incoming> + Send>>,
+);
+
+fn channel_socket() -> ChannelSocket {
+    let (out_tx, out_rx) = tokio::sync::mpsc::unbounded_channel::<Outgoing>();
+    let (in_tx, in_rx) = tokio::sync::mpsc::unbounded_channel::<Incoming>();
+    let sink = sink::unfold(out_tx, |tx, m: Outgoing| async move {
+        tx.send(m).map(|_| tx).map_err(|_| ())
+    });
+    let incoming = stream::unfold(
+        in_rx,
+        |mut rx| async move { rx.recv().await.map(|m| (m, rx)) },
+    );
+    (Box::pin(sink), out_rx, in_tx, Box::pin(incoming))
+}
+
+fn text_of(o: &Outgoing) -> Value {
+    match o {
+        Outgoing::Text(t) => serde_json::from_str(t).unwrap(),
+        Outgoing::Close(code, reason) => panic!("closed early: {code} {reason}"),
+    }
 }
 
 /// A router as `serve` builds it for 127.0.0.1:8737.
@@ -201,7 +366,7 @@ async fn a_rebound_host_is_refused_before_anything_runs() {
     )
     .await;
     assert_ne!(st, StatusCode::MISDIRECTED_REQUEST);
-    s.live.stop_all("test over");
+    s.live.stop_all(crate::live::StopReason::ShuttingDown);
 }
 
 #[tokio::test]
@@ -357,6 +522,51 @@ async fn the_session_list_is_paged() {
     for id in &ids {
         assert!(listed.contains(&id.as_str()));
     }
+}
+
+/// Issue #17: the sheet read up to 10 000 log entries whatever they
+/// weighed; now its log section keeps to `--max-log-page-bytes` (newest
+/// first) and says that older entries were left out.
+#[tokio::test]
+async fn the_sheet_reads_the_log_within_the_byte_budget() {
+    let mut config = ServerConfig::new(std::env::temp_dir());
+    config.limits.max_log_page_bytes = 20_000;
+    config.limits.max_sim_steps = usize::MAX;
+    let (tx, rx) = tokio::sync::watch::channel(false);
+    std::mem::forget(tx);
+    let s = AppState::new(config, Store::open_in_memory().unwrap(), rx);
+    let doc = sim_core::presets::scenario_document("axis2_tc1_msta").unwrap();
+    let (st, v) = call(
+        &s,
+        post("/api/v1/sessions", &json!({"name": "a", "scenario": doc})),
+    )
+    .await;
+    assert_eq!(st, StatusCode::CREATED, "{v}");
+    let id = v["id"].as_str().unwrap().to_string();
+    let pad = "x".repeat(10_000);
+    for i in 0..40 {
+        let e = crate::store::NewLogEntry::new("note", json!({ "i": i, "pad": pad }));
+        assert!(s.store.append_log(id.clone(), 1, vec![e]).await.unwrap());
+    }
+    let (st, sheet) = call(
+        &s,
+        Request::get(format!("/api/v1/sessions/{id}/sheet?format=json"))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK, "{sheet}");
+    let log = sheet["log"].as_array().expect("a log section");
+    // 20 000 bytes hold one 10 kB entry (plus the first, which always fits).
+    assert!(log.len() <= 3, "{} log lines", log.len());
+    assert_eq!(log[0]["step"], "log", "{:?}", log[0]);
+    assert!(log[0]["text"].as_str().unwrap().contains("omitted"));
+    assert!(
+        log.last().unwrap()["text"]
+            .as_str()
+            .unwrap()
+            .contains("\"i\":39")
+    );
 }
 
 #[tokio::test]

@@ -91,6 +91,12 @@ pub enum ServerMsg {
         viewers: usize,
         param_set: i64,
         cycles: u64,
+        /// Why the run ended, as a stable code (`shutdown`, `idle_timeout`,
+        /// `slot_reclaimed`, `session_deleted`, `scenario_changed`,
+        /// `owner_gone`; or `simulation_failed`, `controller_rejected`,
+        /// `build_failed` with `state: failed`).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        reason: Option<&'static str>,
         #[serde(skip_serializing_if = "Option::is_none")]
         message: Option<String>,
     },
@@ -111,7 +117,7 @@ pub enum ServerMsg {
 pub enum LiveState {
     Starting,
     Running,
-    /// Stopped (idle timeout, shutdown, session deleted or changed).
+    /// Stopped on purpose; `reason` says why.
     Stopped,
     /// The simulation failed (e.g. diverged); `message` says why.
     Failed,

@@ -1,9 +1,12 @@
 //! Live simulations: one actor per session behind a cloneable handle
 //! (STYLE 4): commands in over a channel, telemetry out over a `broadcast`
 //! (bounded: a slow viewer loses the oldest messages and is told so), the
-//! latest status in a `watch`.
+//! latest status in a `watch`, and a drop guard in the registry that ends
+//! the run when its entry goes away.
 
+pub mod clock;
 pub mod messages;
+pub mod reason;
 mod runner;
 
 use std::collections::HashMap;
@@ -15,8 +18,10 @@ use sim_core::Sample;
 use sim_core::control::ControllerConfig;
 use tokio::sync::{broadcast, watch};
 
+pub use clock::{Clock, ManualClock, SystemClock};
 pub use messages::{LiveState, ServerMsg};
-pub use runner::{Outputs, RunnerConfig, wall_ms};
+pub use reason::{LivePlantError, RunEnd, StopReason};
+pub use runner::{Outputs, RunnerConfig};
 
 /// What the live loop needs from a simulation (implemented for sim-core's
 /// `Simulation` in `engine`; tests use a toy plant).
@@ -26,9 +31,9 @@ pub trait LivePlant: Send + 'static {
     /// Simulated time, s.
     fn time_s(&self) -> f64;
     /// Advance one control period.
-    fn step(&mut self) -> Result<Sample, String>;
+    fn step(&mut self) -> Result<Sample, LivePlantError>;
     /// New controller from the next control sample on.
-    fn set_controller(&mut self, config: &ControllerConfig) -> Result<(), String>;
+    fn set_controller(&mut self, config: &ControllerConfig) -> Result<(), LivePlantError>;
     /// Metrics of the reference-program cycle that the last step completed.
     fn take_cycle_metrics(&mut self) -> Option<Value>;
 }
@@ -42,7 +47,7 @@ pub enum Command {
         json: Value,
     },
     SetSpeed(f64),
-    Stop(String),
+    Stop(StopReason),
 }
 
 /// The latest status of a live simulation.
@@ -55,7 +60,8 @@ pub struct StatusSnapshot {
     pub viewers: usize,
     pub param_set: i64,
     pub cycles: u64,
-    pub message: Option<String>,
+    /// How the run ended (`None` while it starts or runs).
+    pub end: Option<RunEnd>,
     /// The controller section in force (for a new viewer's `hello`).
     pub controller: Value,
 }
@@ -70,8 +76,14 @@ impl StatusSnapshot {
             viewers: self.viewers,
             param_set: self.param_set,
             cycles: self.cycles,
-            message: self.message.clone(),
+            reason: self.end.as_ref().map(RunEnd::code),
+            message: self.message(),
         }
+    }
+
+    /// Why the run ended, as text.
+    pub fn message(&self) -> Option<String> {
+        self.end.as_ref().map(RunEnd::message)
     }
 
     fn is_live(&self) -> bool {
@@ -79,11 +91,36 @@ impl StatusSnapshot {
     }
 }
 
+/// One broadcast message: its wire text (serialised once, not per viewer)
+/// and, on a run's final status, how the run ended.
+#[derive(Debug)]
+pub struct Telemetry {
+    pub text: Arc<str>,
+    pub end: Option<RunEnd>,
+}
+
+impl Telemetry {
+    pub fn new(msg: &ServerMsg) -> Arc<Self> {
+        Arc::new(Self {
+            text: Arc::from(msg.to_text()),
+            end: None,
+        })
+    }
+
+    /// A status message; final if `snap` says how the run ended.
+    pub fn status(snap: &StatusSnapshot) -> Arc<Self> {
+        Arc::new(Self {
+            text: Arc::from(snap.to_msg().to_text()),
+            end: snap.end.clone(),
+        })
+    }
+}
+
 /// Cloneable handle to one live simulation.
 #[derive(Clone)]
 pub struct LiveHandle {
     cmd: mpsc::Sender<Command>,
-    telemetry: broadcast::Sender<Arc<str>>,
+    telemetry: broadcast::Sender<Arc<Telemetry>>,
     status: watch::Receiver<StatusSnapshot>,
     viewers: Arc<AtomicUsize>,
     info: Arc<HandleInfo>,
@@ -96,7 +133,8 @@ struct HandleInfo {
     frame_rate_hz: u32,
 }
 
-/// Counts a viewer while alive.
+/// Counts a viewer while alive. Only the registry hands them out (under its
+/// lock), so a run it sees without viewers has none on the way either.
 pub struct ViewerGuard(Arc<AtomicUsize>);
 
 impl Drop for ViewerGuard {
@@ -105,8 +143,14 @@ impl Drop for ViewerGuard {
     }
 }
 
+/// A viewer attached to a live run: the handle and its place in the count.
+pub struct Attached {
+    pub handle: LiveHandle,
+    pub guard: ViewerGuard,
+}
+
 impl LiveHandle {
-    pub fn subscribe(&self) -> broadcast::Receiver<Arc<str>> {
+    pub fn subscribe(&self) -> broadcast::Receiver<Arc<Telemetry>> {
         self.telemetry.subscribe()
     }
 
@@ -115,7 +159,7 @@ impl LiveHandle {
         self.viewers.load(Ordering::Relaxed)
     }
 
-    pub fn viewer(&self) -> ViewerGuard {
+    fn viewer(&self) -> ViewerGuard {
         self.viewers.fetch_add(1, Ordering::Relaxed);
         ViewerGuard(self.viewers.clone())
     }
@@ -155,73 +199,132 @@ impl LiveHandle {
 }
 
 /// Builds the plant on the live thread (construction can be costly).
-pub type PlantFactory = Box<dyn FnOnce() -> Result<Box<dyn LivePlant>, String> + Send>;
+pub type PlantFactory = Box<dyn FnOnce() -> Result<Box<dyn LivePlant>, LivePlantError> + Send>;
 
-/// Why a live simulation could not start.
+/// Called with (cycle, param_set, metrics) after each completed cycle.
+pub type OnCycle = Box<dyn FnMut(u64, i64, Value) + Send>;
+
+/// Why a viewer could not be attached.
 #[derive(Debug, PartialEq, Eq)]
 pub enum StartError {
-    /// `max_live` simulations are already running.
+    /// `max_live` simulations are running and every one has a viewer.
     Full(usize),
+    /// The session's run already has this many viewers (`--max-viewers`).
+    TooManyViewers(usize),
+    /// The server is shutting down: no new runs.
+    ShuttingDown,
     Spawn,
+}
+
+/// Drop guard (STYLE 4, mini-redis `DbDropGuard`): the registry's entry for a
+/// run owns it; dropping the entry (removal, or the registry itself) ends it.
+struct StopOnDrop(mpsc::Sender<Command>);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        // After an explicit `Stop` this one is never read: the runner has ended.
+        let _ = self.0.send(Command::Stop(StopReason::OwnerGone));
+    }
+}
+
+/// A registered run.
+struct Entry {
+    handle: LiveHandle,
+    _stop_on_drop: StopOnDrop,
+}
+
+#[derive(Default)]
+struct Runs {
+    by_session: HashMap<String, Entry>,
+    /// Set by `stop_all` (shutdown): no new run starts after it.
+    closed: bool,
 }
 
 /// All live simulations of the server.
 pub struct LiveRegistry {
     // A std mutex: held only for map look-ups, never across `.await` (STYLE 5).
-    map: Mutex<HashMap<String, LiveHandle>>,
+    runs: Mutex<Runs>,
     max_live: usize,
     buffer: usize,
+    clock: Arc<dyn Clock>,
 }
 
 impl LiveRegistry {
     pub fn new(max_live: usize, buffer: usize) -> Self {
         Self {
-            map: Mutex::new(HashMap::new()),
+            runs: Mutex::default(),
             max_live,
             buffer: buffer.max(1),
+            clock: Arc::new(SystemClock::default()),
         }
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<String, LiveHandle>> {
+    /// Use `clock` for the runs started from now on (tests step it).
+    pub fn with_clock(mut self, clock: Arc<dyn Clock>) -> Self {
+        self.clock = clock;
+        self
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Runs> {
         // A panic while holding this lock leaves the map consistent (plain inserts).
-        self.map.lock().unwrap_or_else(|p| p.into_inner())
+        self.runs.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     /// The running simulation of a session, if any.
     pub fn get(&self, id: &str) -> Option<LiveHandle> {
-        self.lock().get(id).filter(|h| h.is_live()).cloned()
+        let runs = self.lock();
+        let entry = runs.by_session.get(id)?;
+        entry.handle.is_live().then(|| entry.handle.clone())
     }
 
-    /// The running simulation of `id`, started with `make()` if idle.
-    pub fn ensure(
+    /// Attach a viewer to the running simulation of `id`; `None` if there
+    /// is none (then `attach` starts one).
+    pub fn attach_running(
         &self,
         id: &str,
-        make: impl FnOnce() -> (
-            RunnerConfig,
-            PlantFactory,
-            Box<dyn FnMut(u64, i64, Value) + Send>,
-        ),
-    ) -> Result<LiveHandle, StartError> {
-        let mut map = self.lock();
-        map.retain(|_, h| h.is_live());
-        if let Some(h) = map.get(id) {
-            return Ok(h.clone());
+        max_viewers: usize,
+    ) -> Option<Result<Attached, StartError>> {
+        let runs = self.lock();
+        if runs.closed {
+            return Some(Err(StartError::ShuttingDown));
         }
-        if map.len() >= self.max_live {
+        let entry = runs.by_session.get(id).filter(|e| e.handle.is_live())?;
+        Some(attach_to(&entry.handle, max_viewers))
+    }
+
+    /// Attach a viewer to the running simulation of `id`, started with
+    /// `make()` if idle. When `max_live` runs exist, one without viewers
+    /// gives up its slot: a slot is free as soon as its last viewer leaves.
+    pub fn attach(
+        &self,
+        id: &str,
+        max_viewers: usize,
+        make: impl FnOnce() -> (RunnerConfig, PlantFactory, OnCycle),
+    ) -> Result<Attached, StartError> {
+        let mut runs = self.lock();
+        if runs.closed {
+            return Err(StartError::ShuttingDown);
+        }
+        runs.by_session.retain(|_, e| e.handle.is_live());
+        if let Some(e) = runs.by_session.get(id) {
+            return attach_to(&e.handle, max_viewers);
+        }
+        if runs.by_session.len() >= self.max_live && !reclaim_a_slot(&mut runs) {
             return Err(StartError::Full(self.max_live));
         }
         let (cfg, factory, on_cycle) = make();
-        let handle = self.spawn(cfg, factory, on_cycle)?;
-        map.insert(id.to_string(), handle.clone());
-        Ok(handle)
+        let entry = self.spawn(cfg, factory, on_cycle)?;
+        let attached = attach_to(&entry.handle, max_viewers)?;
+        runs.by_session.insert(id.to_string(), entry);
+        Ok(attached)
     }
 
     fn spawn(
         &self,
         cfg: RunnerConfig,
         factory: PlantFactory,
-        on_cycle: Box<dyn FnMut(u64, i64, Value) + Send>,
-    ) -> Result<LiveHandle, StartError> {
+        on_cycle: OnCycle,
+    ) -> Result<Entry, StartError> {
         let (cmd, rx) = mpsc::channel();
         let (telemetry, _) = broadcast::channel(self.buffer);
         let (status_tx, status) = watch::channel(starting(&cfg));
@@ -237,40 +340,74 @@ impl LiveRegistry {
             viewers: viewers.clone(),
             on_cycle,
         };
+        let clock = self.clock.clone();
         std::thread::Builder::new()
             .name(format!("live-{}", cfg.session_id))
             .spawn(move || match factory() {
-                Ok(plant) => runner::run(cfg, plant, out, rx),
+                Ok(plant) => runner::run(cfg, plant, out, rx, clock),
                 Err(e) => fail(&out, &cfg, e),
             })
             .map_err(|_| StartError::Spawn)?;
-        Ok(LiveHandle {
-            cmd,
-            telemetry,
-            status,
-            viewers,
-            info,
+        Ok(Entry {
+            _stop_on_drop: StopOnDrop(cmd.clone()),
+            handle: LiveHandle {
+                cmd,
+                telemetry,
+                status,
+                viewers,
+                info,
+            },
         })
     }
 
     /// Stop one session's simulation (no-op if idle).
-    pub fn stop(&self, id: &str, reason: &str) {
-        if let Some(h) = self.lock().remove(id) {
-            h.send(Command::Stop(reason.to_string()));
+    pub fn stop(&self, id: &str, reason: StopReason) {
+        if let Some(e) = self.lock().by_session.remove(id) {
+            e.handle.send(Command::Stop(reason));
         }
     }
 
-    /// Stop everything (shutdown).
-    pub fn stop_all(&self, reason: &str) {
-        for (_, h) in self.lock().drain() {
-            h.send(Command::Stop(reason.to_string()));
+    /// Stop everything and start nothing new (shutdown).
+    pub fn stop_all(&self, reason: StopReason) {
+        let mut runs = self.lock();
+        runs.closed = true;
+        for (_, e) in runs.by_session.drain() {
+            e.handle.send(Command::Stop(reason));
         }
     }
 
     /// Number of running live simulations.
     pub fn running(&self) -> usize {
-        self.lock().values().filter(|h| h.is_live()).count()
+        let runs = self.lock();
+        runs.by_session
+            .values()
+            .filter(|e| e.handle.is_live())
+            .count()
     }
+}
+
+fn attach_to(handle: &LiveHandle, max_viewers: usize) -> Result<Attached, StartError> {
+    if handle.viewers() >= max_viewers {
+        return Err(StartError::TooManyViewers(max_viewers));
+    }
+    Ok(Attached {
+        guard: handle.viewer(),
+        handle: handle.clone(),
+    })
+}
+
+/// Stop one run without viewers to make room; false if every run has one.
+fn reclaim_a_slot(runs: &mut Runs) -> bool {
+    let idle = runs
+        .by_session
+        .iter()
+        .find(|(_, e)| e.handle.viewers() == 0)
+        .map(|(id, _)| id.clone());
+    let Some(entry) = idle.and_then(|id| runs.by_session.remove(&id)) else {
+        return false;
+    };
+    entry.handle.send(Command::Stop(StopReason::SlotReclaimed));
+    true
 }
 
 fn starting(cfg: &RunnerConfig) -> StatusSnapshot {
@@ -282,19 +419,21 @@ fn starting(cfg: &RunnerConfig) -> StatusSnapshot {
         viewers: 0,
         param_set: cfg.param_set,
         cycles: 0,
-        message: None,
+        end: None,
         controller: cfg.controller.clone(),
     }
 }
 
-fn fail(out: &Outputs, cfg: &RunnerConfig, message: String) {
+fn fail(out: &Outputs, cfg: &RunnerConfig, error: LivePlantError) {
     let snap = StatusSnapshot {
         state: LiveState::Failed,
-        message: Some(message),
+        end: Some(RunEnd::Failed(error)),
         ..starting(cfg)
     };
-    let _ = out.telemetry.send(Arc::from(snap.to_msg().to_text()));
-    out.status.send_replace(snap);
+    // The watch first: a viewer that subscribes after the broadcast finds
+    // the end in the status it reads next.
+    out.status.send_replace(snap.clone());
+    let _ = out.telemetry.send(Telemetry::status(&snap));
 }
 
 #[cfg(test)]

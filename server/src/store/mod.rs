@@ -35,6 +35,8 @@ type Job = Box<dyn FnOnce(&mut Connection) + Send>;
 #[derive(Clone)]
 pub struct Store {
     tx: mpsc::Sender<Job>,
+    /// `cycle_metrics` rows kept per session (`--max-cycle-rows`).
+    max_cycle_rows: i64,
 }
 
 impl Store {
@@ -66,7 +68,16 @@ impl Store {
                 }
             })
             .map_err(|_| StoreError::Closed)?;
-        Ok(Self { tx })
+        Ok(Self {
+            tx,
+            max_cycle_rows: sessions::MAX_CYCLE_ROWS_PER_SESSION,
+        })
+    }
+
+    /// Keep only the newest `n` (≥ 1) `cycle_metrics` rows per session.
+    pub fn with_max_cycle_rows(mut self, n: usize) -> Self {
+        self.max_cycle_rows = i64::try_from(n.max(1)).unwrap_or(i64::MAX);
+        self
     }
 
     /// Queue `f` without waiting (callers outside the async runtime, such

@@ -96,10 +96,12 @@ const SUMMARY_COLS: &str =
 /// Retention of per-cycle rows (issue #17): a live run logs one
 /// `cycle_metrics` entry per pass of its program, forever; only the newest
 /// this many per session are kept (every other kind is kept in full).
+/// The default of `--max-cycle-rows`.
 pub const MAX_CYCLE_ROWS_PER_SESSION: i64 = 2000;
 
 /// Compaction runs when a session's log reaches a multiple of this many
-/// entries (so it costs one indexed DELETE per 64 appends).
+/// entries (so it costs one indexed DELETE per 64 appends); more often
+/// when fewer rows are kept.
 const COMPACT_EVERY: i64 = 64;
 
 fn session_from_row(row: &Row<'_>) -> rusqlite::Result<(SessionRecord, String)> {
@@ -153,33 +155,48 @@ fn write(tx: &Transaction<'_>, rec: &SessionRecord) -> Result<(), StoreError> {
     Ok(())
 }
 
-/// Append entries; a parameter-change entry moves `rec.param_set` to its seq.
+/// Append entries; a parameter-change entry moves `param_set` to its seq.
+/// Only the log is touched: the session row (and its scenario) is neither
+/// read nor parsed, so an append costs the same whatever the scenario weighs.
 pub fn append(
     tx: &Transaction<'_>,
-    rec: &mut SessionRecord,
+    id: &str,
+    param_set: &mut i64,
     entries: &[NewLogEntry],
+    keep_cycles: i64,
 ) -> Result<(), StoreError> {
     let mut seq: i64 = tx.query_row(
         "SELECT COALESCE(MAX(seq), 0) FROM log WHERE session_id = ?1",
-        params![rec.id],
+        params![id],
         |r| r.get(0),
     )?;
     let t = now_ms();
+    let every = COMPACT_EVERY.min(keep_cycles).max(1);
     for e in entries {
         seq += 1;
         if e.starts_param_set {
-            rec.param_set = seq;
+            *param_set = seq;
         }
         tx.execute(
             "INSERT INTO log (session_id, seq, t_ms, kind, param_set, data)
              VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-            params![rec.id, seq, t, e.kind, rec.param_set, e.data.to_string()],
+            params![id, seq, t, e.kind, *param_set, e.data.to_string()],
         )?;
-        if e.kind == CYCLE_KIND && seq % COMPACT_EVERY == 0 {
-            compact_cycles(tx, &rec.id, MAX_CYCLE_ROWS_PER_SESSION)?;
+        if e.kind == CYCLE_KIND && seq % every == 0 {
+            compact_cycles(tx, id, keep_cycles)?;
         }
     }
     Ok(())
+}
+
+/// Does the session exist? (Reads the key only.)
+fn exists(tx: &Transaction<'_>, id: &str) -> Result<bool, StoreError> {
+    let found = tx
+        .query_row("SELECT 1 FROM sessions WHERE id = ?1", params![id], |_| {
+            Ok(())
+        })
+        .optional()?;
+    Ok(found.is_some())
 }
 
 const CYCLE_KIND: &str = "cycle_metrics";
@@ -209,6 +226,36 @@ pub fn count_log(
     )?)
 }
 
+/// Rows (seq, t_ms, kind, param_set, data) into a page: at most `limit`
+/// entries, and no more once their stored JSON passes `max_bytes` (at
+/// least one entry is kept); `next` names the last entry kept when more
+/// rows were left.
+fn collect_page(
+    mut rows: rusqlite::Rows<'_>,
+    limit: i64,
+    max_bytes: usize,
+) -> Result<LogPage, StoreError> {
+    let (mut entries, mut bytes, mut next) = (Vec::new(), 0usize, None);
+    while let Some(r) = rows.next()? {
+        let data: String = r.get(4)?;
+        let full = entries.len() as i64 >= limit
+            || (!entries.is_empty() && bytes + data.len() > max_bytes);
+        if full {
+            next = entries.last().map(|e: &LogEntry| e.seq);
+            break;
+        }
+        bytes += data.len();
+        entries.push(LogEntry {
+            seq: r.get(0)?,
+            t_ms: r.get(1)?,
+            kind: r.get(2)?,
+            param_set: r.get(3)?,
+            data: serde_json::from_str(&data)?,
+        });
+    }
+    Ok(LogPage { entries, next })
+}
+
 /// What a [`Store::modify`] closure sees: the open transaction and the row.
 pub type ModifyFn<T, E> = Box<
     dyn FnOnce(&Transaction<'_>, &mut SessionRecord) -> Result<(T, Vec<NewLogEntry>), E> + Send,
@@ -223,6 +270,7 @@ impl Store {
         first: NewLogEntry,
         max: usize,
     ) -> Result<Option<SessionRecord>, StoreError> {
+        let keep = self.max_cycle_rows;
         self.call(move |conn| {
             let tx = conn.transaction()?;
             let n: i64 = tx.query_row("SELECT COUNT(*) FROM sessions", [], |r| r.get(0))?;
@@ -241,7 +289,7 @@ impl Store {
                     rec.created_ms
                 ],
             )?;
-            append(&tx, &mut rec, &[first])?;
+            append(&tx, &rec.id, &mut rec.param_set, &[first], keep)?;
             write(&tx, &rec)?;
             tx.commit()?;
             Ok(Some(rec))
@@ -299,16 +347,23 @@ impl Store {
         T: Send + 'static,
         E: Send + 'static,
     {
+        let keep = self.max_cycle_rows;
         self.call(move |conn| {
             let tx = conn.transaction()?;
             let Some(mut rec) = load(&tx, &id)? else {
                 return Ok(None);
             };
+            let before = rec.clone();
             let (out, entries) = match f(&tx, &mut rec) {
                 Ok(v) => v,
                 Err(e) => return Ok(Some(Err(e))),
             };
-            append(&tx, &mut rec, &entries)?;
+            // Nothing changed and nothing to log (e.g. `PATCH {}`): no new
+            // revision, no write (issue #17 item 11).
+            if entries.is_empty() && rec == before {
+                return Ok(Some(Ok((rec, out))));
+            }
+            append(&tx, &rec.id, &mut rec.param_set, &entries, keep)?;
             rec.updated_ms = now_ms();
             rec.revision += 1;
             write(&tx, &rec)?;
@@ -327,13 +382,13 @@ impl Store {
         param_set: i64,
         entries: Vec<NewLogEntry>,
     ) -> Result<bool, StoreError> {
+        let keep = self.max_cycle_rows;
         self.call(move |conn| {
             let tx = conn.transaction()?;
-            let Some(mut rec) = load(&tx, &id)? else {
+            if !exists(&tx, &id)? {
                 return Ok(false);
-            };
-            rec.param_set = param_set;
-            append(&tx, &mut rec, &entries)?;
+            }
+            append(&tx, &id, &mut { param_set }, &entries, keep)?;
             tx.commit()?;
             Ok(true)
         })
@@ -342,11 +397,11 @@ impl Store {
 
     /// Like [`Store::append_log`] without waiting (from a live thread).
     pub fn submit_log(&self, id: String, param_set: i64, entries: Vec<NewLogEntry>) {
+        let keep = self.max_cycle_rows;
         self.submit(move |conn| {
             let tx = conn.transaction()?;
-            if let Some(mut rec) = load(&tx, &id)? {
-                rec.param_set = param_set;
-                append(&tx, &mut rec, &entries)?;
+            if exists(&tx, &id)? {
+                append(&tx, &id, &mut { param_set }, &entries, keep)?;
             }
             tx.commit()?;
             Ok(())
@@ -379,27 +434,30 @@ impl Store {
                 }
             );
             let mut stmt = conn.prepare(&sql)?;
-            let mut rows = stmt.query(params![id, after, kinds_json, limit + 1, before])?;
-            let (mut entries, mut bytes, mut next) = (Vec::new(), 0usize, None);
-            while let Some(r) = rows.next()? {
-                let data: String = r.get(4)?;
-                let seq: i64 = r.get(0)?;
-                let full = entries.len() as i64 >= limit
-                    || (!entries.is_empty() && bytes + data.len() > max_bytes);
-                if full {
-                    next = entries.last().map(|e: &LogEntry| e.seq);
-                    break;
-                }
-                bytes += data.len();
-                entries.push(LogEntry {
-                    seq,
-                    t_ms: r.get(1)?,
-                    kind: r.get(2)?,
-                    param_set: r.get(3)?,
-                    data: serde_json::from_str(&data)?,
-                });
-            }
-            Ok(LogPage { entries, next })
+            let rows = stmt.query(params![id, after, kinds_json, limit + 1, before])?;
+            collect_page(rows, limit, max_bytes)
+        })
+        .await
+    }
+
+    /// The newest entries except those of kind `except` (the sheet leaves
+    /// out `cycle_metrics`), within `limit` and the `max_bytes` budget of
+    /// [`Store::read_log_page`], newest first; `next` is set if older ones
+    /// were left out.
+    pub async fn read_recent_log_except(
+        &self,
+        id: String,
+        except: &'static str,
+        limit: i64,
+        max_bytes: usize,
+    ) -> Result<LogPage, StoreError> {
+        self.call(move |conn| {
+            let mut stmt = conn.prepare(
+                "SELECT seq, t_ms, kind, param_set, data FROM log
+                 WHERE session_id = ?1 AND kind <> ?2 ORDER BY seq DESC LIMIT ?3",
+            )?;
+            let rows = stmt.query(params![id, except, limit + 1])?;
+            collect_page(rows, limit, max_bytes)
         })
         .await
     }
@@ -508,6 +566,96 @@ mod tests {
             json!((total / 100) * 100 + 99),
             "the newest are kept"
         );
+    }
+
+    async fn cycle_rows(store: &Store, id: &str) -> usize {
+        let page = store
+            .read_log_page(
+                id.into(),
+                (0, None),
+                100_000,
+                vec!["cycle_metrics".into()],
+                LogOrder::OldestFirst,
+                usize::MAX,
+            )
+            .await
+            .unwrap();
+        page.entries.len()
+    }
+
+    /// `--max-cycle-rows` (issue #17 item 11: the cap was a constant).
+    #[tokio::test]
+    async fn the_cycle_row_cap_is_configurable() {
+        let store = Store::open_in_memory().unwrap().with_max_cycle_rows(10);
+        let first = NewLogEntry::param_change("created", json!({}));
+        store.create_session(record("a"), first, 10).await.unwrap();
+        for i in 0..100 {
+            let e = NewLogEntry::new("cycle_metrics", json!({ "cycle": i }));
+            store.append_log("a".into(), 1, vec![e]).await.unwrap();
+        }
+        let kept = cycle_rows(&store, "a").await;
+        assert!((10..20).contains(&kept), "{kept} rows kept for a cap of 10");
+    }
+
+    /// Issue #17: an append read and parsed the whole session (its scenario
+    /// can be megabytes) only to learn that it exists. Now it reads the key:
+    /// it works even when the stored scenario could not be parsed at all.
+    #[tokio::test]
+    async fn an_append_does_not_read_the_scenario() {
+        let store = Store::open_in_memory().unwrap();
+        let first = NewLogEntry::param_change("created", json!({}));
+        store.create_session(record("a"), first, 10).await.unwrap();
+        store
+            .call(|conn| {
+                conn.execute(
+                    "UPDATE sessions SET scenario = 'not JSON' WHERE id = 'a'",
+                    [],
+                )?;
+                Ok(())
+            })
+            .await
+            .unwrap();
+        let e = NewLogEntry::new("cycle_metrics", json!({"cycle": 1}));
+        assert!(store.append_log("a".into(), 1, vec![e]).await.unwrap());
+        let e = NewLogEntry::new("cycle_metrics", json!({"cycle": 2}));
+        store.submit_log("a".into(), 1, vec![e]);
+        assert_eq!(cycle_rows(&store, "a").await, 2);
+        let e = NewLogEntry::new("cycle_metrics", json!({}));
+        assert!(!store.append_log("gone".into(), 1, vec![e]).await.unwrap());
+    }
+
+    /// Issue #17 item 11: a change that changes nothing (`PATCH {}`) keeps
+    /// the revision and adds no log entry.
+    #[tokio::test]
+    async fn a_modify_that_changes_nothing_keeps_the_revision() {
+        let store = Store::open_in_memory().unwrap();
+        let first = NewLogEntry::param_change("created", json!({}));
+        let created = store
+            .create_session(record("a"), first, 10)
+            .await
+            .unwrap()
+            .unwrap();
+        let nothing: ModifyFn<(), StoreError> = Box::new(|_, _| Ok(((), vec![])));
+        let (rec, ()) = store
+            .modify("a".into(), nothing)
+            .await
+            .unwrap()
+            .unwrap()
+            .unwrap();
+        assert_eq!(rec.revision, created.revision);
+        let stored = store.get_session("a".into()).await.unwrap().unwrap();
+        assert_eq!(stored.revision, created.revision);
+        let rename: ModifyFn<(), StoreError> = Box::new(|_, rec| {
+            rec.name = "new".into();
+            Ok(((), vec![NewLogEntry::new("rename", json!({}))]))
+        });
+        let (rec, ()) = store
+            .modify("a".into(), rename)
+            .await
+            .unwrap()
+            .unwrap()
+            .unwrap();
+        assert_eq!(rec.revision, created.revision + 1);
     }
 
     #[tokio::test]
