@@ -470,7 +470,9 @@ pub async fn calibration_accept(
         });
     let (rec, mut info) = modified(state.store.modify(id, f).await?)?;
     info.seq = Some(rec.param_set);
-    state.live.stop(&rec.id, "restart: axis calibrated");
+    state
+        .live
+        .stop(&rec.id, crate::live::StopReason::AxisCalibrated);
     Ok(Json(CalibratedView {
         session: view(&state, rec),
         calibration: Some(info),
@@ -503,7 +505,9 @@ pub async fn calibration_revert(
         Ok(((), vec![entry]))
     });
     let (rec, _) = modified(state.store.modify(id, f).await?)?;
-    state.live.stop(&rec.id, "restart: calibration reverted");
+    state
+        .live
+        .stop(&rec.id, crate::live::StopReason::CalibrationReverted);
     // An older calibration may be in force again.
     let calibration = calibration_in_force(&state, &rec).await?;
     Ok(Json(CalibratedView {

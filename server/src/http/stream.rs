@@ -298,7 +298,7 @@ impl Viewer {
     ) -> Flow {
         self.told = Some(end.clone());
         match end.stop_reason() {
-            Some(StopReason::ScenarioChanged) => self.restart(state, id, sink).await,
+            Some(r) if r.restarts() => self.restart(state, id, sink).await,
             Some(StopReason::SessionDeleted) => {
                 Flow::Close(close_code::NORMAL, StopReason::SessionDeleted.message())
             }

@@ -92,7 +92,7 @@ pub enum ServerMsg {
         param_set: i64,
         cycles: u64,
         /// Why the run ended, as a stable code (`shutdown`, `idle_timeout`,
-        /// `slot_reclaimed`, `session_deleted`, `scenario_changed`,
+        /// `slot_reclaimed`, `session_deleted`, `scenario_changed`, `axis_calibrated`, `calibration_reverted`,
         /// `owner_gone`; or `simulation_failed`, `controller_rejected`,
         /// `build_failed` with `state: failed`).
         #[serde(skip_serializing_if = "Option::is_none")]

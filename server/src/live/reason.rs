@@ -18,6 +18,11 @@ pub enum StopReason {
     SessionDeleted,
     /// The scenario changed: viewers follow to a fresh run.
     ScenarioChanged,
+    /// An identification was accepted as the axis (issue #12): viewers
+    /// follow to a run of the calibrated twin.
+    AxisCalibrated,
+    /// The calibration was reverted: viewers follow to a fresh run.
+    CalibrationReverted,
     /// The registry that owned the run went away (its drop guard fired).
     OwnerGone,
 }
@@ -31,6 +36,8 @@ impl StopReason {
             Self::ShuttingDown => "shutdown",
             Self::SessionDeleted => "session_deleted",
             Self::ScenarioChanged => "scenario_changed",
+            Self::AxisCalibrated => "axis_calibrated",
+            Self::CalibrationReverted => "calibration_reverted",
             Self::OwnerGone => "owner_gone",
         }
     }
@@ -43,8 +50,18 @@ impl StopReason {
             Self::ShuttingDown => "server shutting down",
             Self::SessionDeleted => "session deleted",
             Self::ScenarioChanged => "restart: scenario changed",
+            Self::AxisCalibrated => "restart: axis calibrated",
+            Self::CalibrationReverted => "restart: calibration reverted",
             Self::OwnerGone => "stopped: the server no longer tracks this run",
         }
+    }
+
+    /// Do viewers follow to a fresh run of the changed session?
+    pub fn restarts(self) -> bool {
+        matches!(
+            self,
+            Self::ScenarioChanged | Self::AxisCalibrated | Self::CalibrationReverted
+        )
     }
 
     /// Does the viewer's socket close with the run (no restart possible)?
