@@ -115,25 +115,55 @@ pub enum LoadParams {
     Boom(BoomParams),
 }
 
-/// Friction (2.54): F_f = B_V·v + (F_C + F_S·exp(−|v|/c_f1))·tanh(c_f2·v).
+/// Friction (2.54): F_f = B_V·v + (F_C + F_S·exp(−|v|/c_f1))·tanh(c_f2·v),
+/// positive opposing extension. A scenario without friction values gets no
+/// friction force (B_V = F_C = F_S = 0); the two shape constants then have
+/// no effect but keep the seed's values so that adding F_C alone behaves
+/// like the bench.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FrictionParams {
+    /// Viscous coefficient B_V, N·s/m; scenario default 0.
     pub viscous_ns_m: f64,
+    /// Coulomb friction level F_C, N; scenario default 0.
     pub coulomb_n: f64,
+    /// Static (Stribeck) excess over F_C at standstill F_S, N; scenario default 0.
     pub stribeck_n: f64,
+    /// Stribeck velocity c_f1, m/s: the speed over which the static excess
+    /// decays; scenario default [`FrictionParams::DEFAULT_STRIBECK_VELOCITY_M_S`].
     pub stribeck_velocity_m_s: f64,
+    /// Gain c_f2 of the tanh that smooths the sign of v, s/m: larger is a
+    /// sharper (stiffer to integrate) switch at v = 0; scenario default
+    /// [`FrictionParams::DEFAULT_TANH_GAIN_S_M`].
     pub tanh_gain_s_m: f64,
+}
+
+impl FrictionParams {
+    /// c_f1 = 1.0 mm/s: the seed's axis-3 value (Table A.2 lists 0.011,
+    /// 0.0011, 0.0010 and 0.02 m/s for its four axes).
+    pub const DEFAULT_STRIBECK_VELOCITY_M_S: f64 = 0.001;
+    /// c_f2 = 2000 s/m: the same for every axis of Table A.2 (printed there
+    /// as "[-]"; it multiplies a velocity in (2.54), so its unit is s/m).
+    pub const DEFAULT_TANH_GAIN_S_M: f64 = 2000.0;
 }
 
 /// Fluid (2.58).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FluidParams {
-    /// Bulk modulus of the air-free fluid β_F, Pa.
+    /// Bulk modulus of the air-free fluid β_F, Pa; scenario default
+    /// [`FluidParams::DEFAULT_BETA_FLUID_PA`].
     pub beta_fluid_pa: f64,
-    /// Volumetric air content at atmospheric pressure ε_Air0 (0 ≤ ε < 1).
+    /// Volumetric air content at atmospheric pressure ε_Air0 (0 ≤ ε < 1);
+    /// scenario default [`FluidParams::DEFAULT_AIR_FRACTION`].
     pub air_fraction: f64,
     /// If set, a constant effective bulk modulus β_e is used instead of (2.58).
     pub constant_bulk_modulus_pa: Option<f64>,
+}
+
+impl FluidParams {
+    /// β_F = 5.3e8 Pa, every axis of the seed's bench (Table A.2).
+    pub const DEFAULT_BETA_FLUID_PA: f64 = 5.3e8;
+    /// ε_Air0 = 0.04, three of the four axes of Table A.2 (one has 0.03).
+    pub const DEFAULT_AIR_FRACTION: f64 = 0.04;
 }
 
 /// Leakage coefficients (2.56), (2.57), m³/s/Pa.

@@ -54,6 +54,10 @@ pub struct SimSettings {
 }
 
 impl SimSettings {
+    /// Control period when `sim.control_period_s` is absent, s: 1 ms, the
+    /// bench PLC's scan time (SPEC §3.7; seed section 2.1, MLC L65).
+    pub const DEFAULT_CONTROL_PERIOD_S: f64 = 1e-3;
+
     pub fn initial(&self) -> Initial {
         Initial {
             x_m: self.initial_position_m,
@@ -389,22 +393,29 @@ fn build_load(l: &RawLoad) -> Result<LoadParams, ScenarioError> {
     }
 }
 
-/// Defaults: no friction; c_f2 = 2000 s/m and c_f1 = 1 mm/s as in Table A.2.
+/// Defaults: no friction force; the shape constants of Table A.2
+/// (documented on [`FrictionParams`]).
 fn build_friction(f: &RawFriction) -> FrictionParams {
     FrictionParams {
         viscous_ns_m: f.viscous_ns_m.unwrap_or(0.0),
         coulomb_n: f.coulomb_n.unwrap_or(0.0),
         stribeck_n: f.stribeck_n.unwrap_or(0.0),
-        stribeck_velocity_m_s: f.stribeck_velocity_m_s.unwrap_or(0.001),
-        tanh_gain_s_m: f.tanh_gain_s_m.unwrap_or(2000.0),
+        stribeck_velocity_m_s: f
+            .stribeck_velocity_m_s
+            .unwrap_or(FrictionParams::DEFAULT_STRIBECK_VELOCITY_M_S),
+        tanh_gain_s_m: f
+            .tanh_gain_s_m
+            .unwrap_or(FrictionParams::DEFAULT_TANH_GAIN_S_M),
     }
 }
 
-/// Defaults: the seed's bench fluid, β_F = 5.3e8 Pa, ε_Air0 = 0.04 (Table A.2).
+/// Defaults: the seed's bench fluid (documented on [`FluidParams`]).
 fn build_fluid(f: &RawFluid) -> FluidParams {
     FluidParams {
-        beta_fluid_pa: f.beta_fluid_pa.unwrap_or(5.3e8),
-        air_fraction: f.air_fraction.unwrap_or(0.04),
+        beta_fluid_pa: f
+            .beta_fluid_pa
+            .unwrap_or(FluidParams::DEFAULT_BETA_FLUID_PA),
+        air_fraction: f.air_fraction.unwrap_or(FluidParams::DEFAULT_AIR_FRACTION),
         constant_bulk_modulus_pa: f.bulk_modulus_pa,
     }
 }
@@ -573,7 +584,9 @@ fn build_sim(
     r: &ReferenceProgram,
 ) -> Result<SimSettings, ScenarioError> {
     let p = "sim";
-    let period = s.control_period_s.unwrap_or(0.001);
+    let period = s
+        .control_period_s
+        .unwrap_or(SimSettings::DEFAULT_CONTROL_PERIOD_S);
     in_range(&format!("{p}.control_period_s"), period, 1e-5, 0.1)?;
     let duration = s.duration_s.unwrap_or_else(|| r.duration_s());
     in_range(&format!("{p}.duration_s"), duration, period, 86_400.0)?;

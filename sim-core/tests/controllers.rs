@@ -266,6 +266,45 @@ fn every_kind() -> Vec<ControllerConfig> {
     ]
 }
 
+/// Which variant a configuration is. No wildcard arm: a new controller kind
+/// does not compile here until it is listed, and then
+/// `every_kind_has_an_example` fails until [`every_kind`] has one of it (the
+/// property test below used to draw from a hidden `0..12` and would have
+/// skipped a thirteenth kind silently).
+fn variant(c: &ControllerConfig) -> usize {
+    use ControllerConfig as C;
+    match c {
+        C::OpenLoop { .. } => 0,
+        C::Pi { .. } => 1,
+        C::PiAgc { .. } => 2,
+        C::Smc1E { .. } => 3,
+        C::Smc1S { .. } => 4,
+        C::Pca { .. } => 5,
+        C::Ta { .. } => 6,
+        C::Sta { .. } => 7,
+        C::StaB { .. } => 8,
+        C::Mp { .. } => 9,
+        C::Mta { .. } => 10,
+        C::Msta { .. } => 11,
+        C::Ta3 { .. } => 12,
+    }
+}
+
+#[test]
+fn every_kind_has_an_example() {
+    let mut seen = [false; 13];
+    // Open loop has no feedback to regulate with; it has its own test.
+    seen[0] = true;
+    for c in every_kind() {
+        seen[variant(&c)] = true;
+    }
+    let missing: Vec<usize> = (0..seen.len()).filter(|i| !seen[*i]).collect();
+    assert!(
+        missing.is_empty(),
+        "variants without an example: {missing:?}"
+    );
+}
+
 #[test]
 fn every_kind_builds_and_regulates_an_ideal_drive() {
     // A 5 mm step on ẋ = 0.8·u_v: every law must bring |e| below 1 mm
@@ -324,7 +363,7 @@ mod robustness {
         /// unphysical) measurements: the command is finite and within ±1.
         #[test]
         fn commands_stay_finite_and_bounded(
-            kind in 0usize..12,
+            cfg in prop::sample::select(every_kind()),
             e in prop::collection::vec(-1.0f64..1.0, 50),
             p_a in -1.0e6f64..4.0e7,
             p_b in -1.0e6f64..4.0e7,
@@ -333,7 +372,7 @@ mod robustness {
             v_ref in -1.0f64..1.0,
         ) {
             let drive = DriveModel::from_plant(&sim_core::presets::axis2());
-            let cfg = with_agc(every_kind().swap_remove(kind));
+            let cfg = with_agc(cfg);
             let mut c = cfg.build(&drive).unwrap();
             for (k, e) in e.iter().enumerate() {
                 let m = Measurement { t_s: k as f64 * 1e-3, x_m: *e, p_a_pa: p_a, p_b_pa: p_b, p_s_pa: p_s, x_v };
