@@ -9,9 +9,11 @@
 //!     cargo run -p sim-core --release --example robustness_targets
 //!     cargo run -p sim-core --release --example robustness_targets -- --samples 48 --seed 2
 //!
-//! Variants: today's default (nominal sweeps, no adaptation), the same
-//! parameters with the adaptive AGC (`"adaptation": {}`, defaults), the
-//! corner sweeps (`--robust-sweeps`, safety factor 1) and both together.
+//! Variants: nominal sweeps (the default before the `auto` corner judging),
+//! the same with the adaptive AGC (`"adaptation": {}`, defaults), today's
+//! default (`auto`: the corners judge a step whose nominal pick degrades
+//! more than 5× on them) without and with adaptation, and the corner sweeps
+//! (`--robust-sweeps`, safety factor 1) with adaptation.
 
 use sim_core::control::seed_tables::{TestCase, seed_scenario};
 use sim_core::control::{AdaptationConfig, ControllerConfig, DriveModel};
@@ -30,27 +32,33 @@ struct Variant {
     adaptation: bool,
 }
 
-const VARIANTS: [Variant; 4] = [
+const VARIANTS: [Variant; 5] = [
     Variant {
-        name: "M-STA, today's default",
+        name: "M-STA, nominal sweeps (the old default)",
         plants: SweepPlants::Nominal,
         safety_factor: 0.5,
         adaptation: false,
     },
     Variant {
-        name: "M-STA default + adaptation",
+        name: "M-STA nominal sweeps + adaptation",
         plants: SweepPlants::Nominal,
         safety_factor: 0.5,
         adaptation: true,
     },
     Variant {
-        name: "M-STA corner sweeps (safety 1)",
-        plants: SweepPlants::Corners,
-        safety_factor: 1.0,
+        name: "M-STA default (auto corner judging)",
+        plants: SweepPlants::Auto,
+        safety_factor: 0.5,
         adaptation: false,
     },
     Variant {
-        name: "M-STA corner sweeps + adaptation",
+        name: "M-STA default + adaptation",
+        plants: SweepPlants::Auto,
+        safety_factor: 0.5,
+        adaptation: true,
+    },
+    Variant {
+        name: "M-STA corner sweeps (safety 1) + adaptation",
         plants: SweepPlants::Corners,
         safety_factor: 1.0,
         adaptation: true,
@@ -88,6 +96,43 @@ fn commissioned(sc: &Scenario, v: &Variant) -> ControllerConfig {
         ..CommissionOptions::default()
     };
     let r = commission_scenario(sc, None, &opts, &Progress::new()).expect("commissioning");
+    for st in &r.steps {
+        if let Some(c) = &st.corner_check {
+            println!(
+                "  {} step {}: judged on {:?}; nominal pick {:.4} degrades {} on {}",
+                v.name,
+                st.number,
+                st.judged_on,
+                c.nominal_pick,
+                c.degradation
+                    .map_or("(failed)".into(), |d| format!("{d:.1}×")),
+                c.worst_case
+            );
+        }
+        if let Some(n) = &st.nominal_pass {
+            let nominal_at = |v: f64| {
+                n.sweep
+                    .points
+                    .iter()
+                    .find(|p| p.value == v)
+                    .and_then(|p| p.outcome.metrics())
+                    .map_or("-".into(), |m| mm(m.max_error_m))
+            };
+            let best = n
+                .sweep
+                .points
+                .iter()
+                .filter_map(|p| p.outcome.metrics().map(|m| (p.value, m.max_error_m)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            println!(
+                "    nominal twin: max e {} mm at the nominal pick, {} mm at the corner pick {:.4}; best on the grid {}",
+                nominal_at(n.recommendation.value),
+                nominal_at(st.recommendation.value),
+                st.recommendation.value,
+                best.map_or("-".into(), |(v, e)| format!("{} mm at {v:.4}", mm(e)))
+            );
+        }
+    }
     r.final_params.to_config()
 }
 
@@ -183,6 +228,24 @@ fn main() {
         );
         println!("|---|---|---|---|---|---|---|");
         for r in &report.controllers {
+            println!("{}", row(r));
+        }
+        let warm_opts = RobustnessOptions {
+            learning_passes: 1,
+            ..ropts
+        };
+        let warm_ev = ScenarioEval::new(&sc).with_learning_passes(1);
+        let warm_eval = |p: &sim_core::params::PlantParams, c: &ControllerConfig| warm_ev.run(p, c);
+        let warm = robustness_check(&sc.plant, &list, &warm_opts, &warm_eval, &Progress::new())
+            .expect("check");
+        println!(
+            "\nThe same check judged on the pass after one learning pass (adaptation warmed up):\n"
+        );
+        println!(
+            "| controller | nominal max e | worst corner (case) | worst/nominal | MC median / p90 | K_vA −15 % / +15 % | unstable |"
+        );
+        println!("|---|---|---|---|---|---|---|");
+        for r in &warm.controllers {
             println!("{}", row(r));
         }
         println!("\nParameters:");

@@ -163,3 +163,39 @@ fn retune_keeps_the_learnt_gain_unless_the_adaptation_changes() {
     sim.set_controller(&msta(None)).unwrap();
     assert_eq!(sim.gain_correction(), None, "switched off");
 }
+
+/// Issue #15: a robustness evaluation with a learning pass judges the
+/// adaptive AGC on the pass after it learned the true K_vA (here 15 % below
+/// the data sheet): its max error falls well below the cold first pass, and
+/// the judged pass is the second pass of one closed loop (same figures as
+/// the second cycle of a two-pass run).
+#[test]
+fn a_learning_pass_judges_the_adaptive_agc_warmed_up() {
+    use sim_core::tuning::ScenarioEval;
+    let on = msta(Some(AdaptationConfig::default()));
+    let (s, _) = scenario(&on, 1.0, 1);
+    let mut true_plant = s.plant.clone();
+    true_plant.valve.k_va *= 0.85;
+    let cold = ScenarioEval::new(&s).run(&true_plant, &on).expect("cold");
+    let warm = ScenarioEval::new(&s)
+        .with_learning_passes(1)
+        .run(&true_plant, &on)
+        .expect("warm");
+    assert!(
+        warm.max_error_m < 0.5 * cold.max_error_m,
+        "warm {:.3} mm vs cold {:.3} mm",
+        warm.max_error_m * 1e3,
+        cold.max_error_m * 1e3
+    );
+    let (two, drive) = scenario(&on, 0.85, 2);
+    let r = run_with_drive(&two, drive, &RunOptions::default()).expect("two passes");
+    assert_eq!(warm.max_error_m, r.cycles[1].max_error_m);
+    // Without adaptation the pass before changes next to nothing.
+    let off = msta(None);
+    let plain_cold = ScenarioEval::new(&s).run(&true_plant, &off).expect("cold");
+    let plain_warm = ScenarioEval::new(&s)
+        .with_learning_passes(1)
+        .run(&true_plant, &off)
+        .expect("warm");
+    assert!((plain_warm.max_error_m / plain_cold.max_error_m - 1.0).abs() < 0.1);
+}

@@ -452,6 +452,17 @@ fn options_are_validated_with_the_field_path() {
         ..Default::default()
     };
     assert_eq!(o.validate().unwrap_err().field, "robustness.samples");
+    let o = CommissionOptions {
+        robustness: Some(RobustnessOptions {
+            learning_passes: 6,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    assert_eq!(
+        o.validate().unwrap_err().field,
+        "robustness.learning_passes"
+    );
 }
 
 #[test]
@@ -581,4 +592,91 @@ fn a_saturated_program_gets_no_usable_recommendation() {
         "{}",
         r.reason
     );
+}
+
+/// A plant-aware evaluation whose heavy plants (mass above +20 %) chatter
+/// and lose the error from γ̄·K_vA/K̂_vA = 3 on, while the nominal plant
+/// holds to 8 as in [`plant_eval`]: the nominal pick γ̄ = 4 is fine on the
+/// nominal twin but 30× worse on the "fast and soft" corner.
+fn soft_corner_eval(
+    nominal_k_va: f64,
+) -> impl Fn(&PlantParams, &ControllerConfig) -> Result<PointMetrics, Infallible> + Sync {
+    let inner = plant_eval(nominal_k_va);
+    move |p: &PlantParams, c: &ControllerConfig| {
+        let mut m = inner(p, c)?;
+        let heavy = matches!(p.load, LoadParams::Mass { mass_kg, .. } if mass_kg > 1200.0);
+        if let (true, ControllerConfig::Msta { gamma_bar, .. }) = (heavy, c)
+            && gamma_bar * p.valve.k_va / nominal_k_va > 3.0
+        {
+            m.max_error_m *= 30.0;
+            m.chattering_index_per_s = 20.0;
+        }
+        Ok(m)
+    }
+}
+
+/// Issue #15: by default a step whose nominal pick degrades more than the
+/// stated 5× on a corner plant is judged on the corner plants, and the
+/// reason says so; a pick that holds up keeps the nominal judgement.
+#[test]
+fn the_default_judges_on_the_corners_when_the_nominal_pick_degrades() {
+    let p = plant();
+    let drive = DriveModel::from_plant(&p);
+    let eval = soft_corner_eval(p.valve.k_va);
+    let opts = CommissionOptions {
+        robustness: None,
+        ..CommissionOptions::default()
+    };
+    let progress = Progress::new();
+    let r = commission(&p, &drive, None, &opts, &eval, &progress).unwrap();
+    let s2 = &r.steps[0];
+    // γ̄ = 4 would be the nominal pick; on the soft corner only γ̄·1.15 ≤ 3.
+    assert!(
+        s2.chosen * 1.15 <= 3.0 && s2.chosen > 1.0,
+        "γ̄ {}",
+        s2.chosen
+    );
+    let reason = &s2.recommendation.reason;
+    assert!(reason.contains("judged on the corner plants"), "{reason}");
+    assert!(reason.contains("more than the stated 5.0×"), "{reason}");
+    assert!(reason.contains("combined: fast and soft"), "{reason}");
+    assert_eq!(s2.judged_on, SweepPlants::Corners);
+    let check = s2.corner_check.as_ref().expect("the pick was checked");
+    assert!(check.switched && (check.nominal_pick - 4.0).abs() < 1e-9);
+    assert!(check.degradation.unwrap() > 20.0, "{check:?}");
+    let nominal = s2.nominal_pass.as_ref().expect("nominal evidence kept");
+    assert!((nominal.recommendation.value - 4.0).abs() < 1e-9);
+    let snap = progress.snapshot();
+    assert_eq!(snap.done, snap.total, "{snap:?}");
+    // Steps 3 and 4 at the lower γ̄ hold up on the corners: nominal judgement.
+    for st in &r.steps[1..] {
+        assert_eq!(st.judged_on, SweepPlants::Nominal, "step {}", st.number);
+        let c = st.corner_check.as_ref().unwrap();
+        assert!(!c.switched && c.degradation.unwrap() <= 5.0, "{c:?}");
+        assert!(
+            st.recommendation
+                .reason
+                .contains("checked on the corner plants"),
+            "{}",
+            st.recommendation.reason
+        );
+    }
+    // Nominal-only sweeps keep the nominal pick and check nothing.
+    let nominal_only = CommissionOptions {
+        sweep_plants: SweepPlants::Nominal,
+        ..opts
+    };
+    let n = commission(&p, &drive, None, &nominal_only, &eval, &Progress::new()).unwrap();
+    assert!((n.steps[0].chosen - 4.0).abs() < 1e-9);
+    assert!(n.steps.iter().all(|s| s.corner_check.is_none()));
+    // A stricter stated factor is a criterion like any other.
+    let bad = CommissionOptions {
+        criteria: Criteria {
+            corner_degradation_factor: 0.5,
+            ..Criteria::default()
+        },
+        ..opts
+    };
+    let e = bad.validate().unwrap_err();
+    assert!(e.to_string().contains("criteria.corner_degradation_factor"));
 }

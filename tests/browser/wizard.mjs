@@ -231,6 +231,10 @@ async function run() {
   const sweepRows = await page.locator("#sweep-table tbody tr").count();
   const reason = await text("#sweep-reason");
   check("the γ̄ sweep shows every grid point and a reasoned recommendation", sweepRows === 25 && reason.includes("Recommended γ̄"), `${sweepRows} points; ${reason.slice(0, 200)}`);
+  // Issue #15: by default the pick is checked on the corner plants and the
+  // reason says which plants judged it, with the stated factor.
+  check("the reason says how the corner plants judged the γ̄ pick (default: automatic)",
+    (await page.inputValue("#sweep-plants")) === "auto" && /(judged|checked) on the corner plants/.test(reason) && /stated 5\.0×/.test(reason), reason.slice(0, 400));
   const marks = await page.evaluate(() => (window.HT.tuning.plots || []).map((u) => {
     const last = u.data[u.data.length - 1];
     return { x: u.data[0].length, marked: last.filter((v) => v != null).length };
@@ -288,6 +292,10 @@ async function run() {
   check("verify plots both controllers", true);
   check("commissioning log is listed", (await page.locator("#log tbody tr").count()) >= 5);
   await page.fill("#robustness-samples", "4");
+  // Issue #15: on axis 3 the check runs after a learning pass (it costs a
+  // second run per plant, so one preset covers it).
+  const learning = preset === "axis3";
+  if (learning) await page.check("#robustness-learning");
   await page.click("#run-robustness");
   await page.waitForFunction(() => document.body.dataset.robustness === "shown" || !document.querySelector("#page-error").hidden, null, { timeout: 180000 });
   const robHead = await text("#robustness-table thead");
@@ -298,6 +306,8 @@ async function run() {
   const spread = await text("#robustness-spread");
   check("the spread of the worst plant against nominal is stated", /M-STA \+ AGC [0-9.]+× the nominal max error, PI benchmark [0-9.]+×/.test(spread), spread);
   await checkRobustnessDetail();
+  const robNote = await text("#robustness-note");
+  check("the note says whether the plants were judged after a learning pass", learning ? /after 1 learning pass/.test(robNote) : /judged on its first pass/.test(robNote), robNote);
   await shot("07-verify");
 
   // ---- export ----

@@ -284,6 +284,37 @@ async fn a_session_job_takes_its_parameters_from_the_session() {
     assert_eq!((st, v["field"].as_str()), (422, Some("job")), "{v}");
 }
 
+/// Issue #15: a sweep job without `plants` checks the nominal pick on the
+/// corner plants and says so; the result carries the check.
+#[tokio::test]
+async fn a_default_sweep_checks_its_pick_on_the_corner_plants() {
+    let s = Server::start(&[]);
+    let id = create_session(&s, "axis2_tc1_msta", 1.0).await;
+    let body = json!({"job": "sweep", "step": "gamma_bar", "values": [2.0, 8.0]});
+    let (st, job) = start(&s, &id, body).await;
+    assert_eq!(st, 202, "{job}");
+    let done = finished(&s, job["id"].as_str().unwrap()).await;
+    assert_eq!(done["state"], "done", "{done}");
+    let r = &done["result"];
+    assert_eq!(r["plants"], "auto", "{r}");
+    let check = &r["corner_check"];
+    assert_eq!(check["factor"], 5.0, "{r}");
+    assert!(
+        check["worst_case"]
+            .as_str()
+            .unwrap()
+            .starts_with("combined")
+    );
+    let switched = check["switched"].as_bool().unwrap();
+    assert_eq!(r["judged_on"], if switched { "corners" } else { "nominal" });
+    let reason = r["recommendation"]["reason"].as_str().unwrap();
+    assert!(reason.contains("on the corner plants"), "{reason}");
+    assert_eq!(
+        done["progress"]["done"], done["progress"]["total"],
+        "{done}"
+    );
+}
+
 #[tokio::test]
 async fn a_corner_sweep_judges_each_point_by_its_worst_plant() {
     let s = Server::start(&[]);

@@ -126,7 +126,7 @@
       HT.tuning.plots = [errPlot, valvePlot];
       const value = rec.value * cfg.scale;
       $("#sweep-reason").innerHTML = `<b>Recommended ${esc(cfg.symbol)} = ${HT.fmt(value, 3)}${cfg.unit ? " " + esc(cfg.unit) : ""}</b>${rec.usable ? "" : " (no grid point is acceptable)"}: ${esc(rec.reason)}`
-        + (result.plants === "corners" ? " <i>(each point judged by its worst of the nominal twin and the two corner plants)</i>" : "")
+        + (result.judged_on === "corners" || result.plants === "corners" ? " <i>(each point judged by its worst of the nominal twin and the two corner plants)</i>" : "")
         + (rec.meets_targets === false ? ' <span class="warning">The targets are not met anywhere on the grid.</span>' : "");
       accept.hidden = false;
       accept.disabled = !rec.usable;
@@ -153,12 +153,13 @@
       const v = Number(accept.dataset.value);
       if (isFinite(v)) await ctx.apply(v);
     });
-    const corners = $("#sweep-corners"), safety = $("#sweep-safety");
-    // The corners are the margin: offer the full γ̄ limit when they are on
-    // (the engineer sees the value and may change it).
-    if (corners && safety) corners.addEventListener("change", () => { safety.value = corners.checked ? "1" : "0.5"; });
+    const plants = $("#sweep-plants"), safety = $("#sweep-safety");
+    // Always on the corners, they are the margin: offer the full γ̄ limit
+    // (the engineer sees the value and may change it). `auto` keeps 0.5 on
+    // the nominal twin and uses 1 itself once the corners judge.
+    if (plants && safety) plants.addEventListener("change", () => { safety.value = plants.value === "corners" ? "1" : "0.5"; });
     function request() {
-      const body = { job: "sweep", step: cfg.step, targets: targets(), plants: corners && corners.checked ? "corners" : "nominal" };
+      const body = { job: "sweep", step: cfg.step, targets: targets(), plants: plants ? plants.value : "auto" };
       if (safety) body.criteria = { safety_factor: Number(safety.value) };
       return body;
     }
@@ -171,7 +172,7 @@
       const t = last.data.targets || {};
       if (t.max_error_m) $("#target-max-error").value = HT.fmt(t.max_error_m * 1e3, 3);
       if (t.max_steady_state_error_m) $("#target-ss-error").value = HT.fmt(t.max_steady_state_error_m * 1e3, 3);
-      if (corners) corners.checked = last.data.plants === "corners";
+      if (plants) plants.value = last.data.plants || "nominal";
       if (safety && last.data.criteria) safety.value = String(last.data.criteria.safety_factor);
     }
     return { shown: () => shown };
@@ -208,7 +209,9 @@
     renderCases(cs);
     renderDistribution(cs);
     const o = report.options || {}, g = o.ranges || {};
-    $("#robustness-note").textContent = `${note ? note + " " : ""}Corners and ${o.samples} seeded Monte Carlo plants (seed ${o.seed}): supply ±${HT.fmt(g.supply_pressure * 100, 3)} %, mass ±${HT.fmt(g.mass * 100, 3)} %, bulk modulus ±${HT.fmt(g.bulk_modulus * 100, 3)} %, air ×/÷${HT.fmt(g.air_factor, 3)}, friction ±${HT.fmt(g.friction * 100, 3)} %, true K_vA vs data sheet ±${HT.fmt(g.valve_gain * 100, 3)} %, sensor noise.`;
+    const passes = o.learning_passes || 0;
+    const learned = passes ? ` Each plant judged on the pass after ${passes} learning pass${passes > 1 ? "es" : ""} (adaptation warmed up).` : " Each plant judged on its first pass (an adaptive AGC starts from the data sheet).";
+    $("#robustness-note").textContent = `${note ? note + " " : ""}Corners and ${o.samples} seeded Monte Carlo plants (seed ${o.seed}): supply ±${HT.fmt(g.supply_pressure * 100, 3)} %, mass ±${HT.fmt(g.mass * 100, 3)} %, bulk modulus ±${HT.fmt(g.bulk_modulus * 100, 3)} %, air ×/÷${HT.fmt(g.air_factor, 3)}, friction ±${HT.fmt(g.friction * 100, 3)} %, true K_vA vs data sheet ±${HT.fmt(g.valve_gain * 100, 3)} %, sensor noise.${learned}`;
     const stale = current && report.controller && !sameTuning(report.controller, current);
     $("#robustness-stale").hidden = !stale;
     document.body.dataset.robustness = "shown";
@@ -309,7 +312,8 @@
     if (!$("#run-robustness")) return;
     bindJob(sid, "robustness", "Running both controllers on the perturbed plants…", () => {
       const samples = Math.max(0, Math.min(2000, Math.round(Number($("#robustness-samples").value) || 0)));
-      return { job: "robustness", options: { samples, seed: 1 } };
+      const learning = $("#robustness-learning");
+      return { job: "robustness", options: { samples, seed: 1, learning_passes: learning && learning.checked ? 1 : 0 } };
     }, async (report) => {
       report.controller = ctx.controller();
       renderRobustness(report, ctx.controller(), "");

@@ -54,8 +54,13 @@ pub struct TuneArgs {
     /// Judge every sweep point by its worst of the nominal plant and the two
     /// combined corners ("fast and soft", "slow and stiff"), not the nominal
     /// plant alone.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "nominal_sweeps")]
     pub robust_sweeps: bool,
+    /// Judge every sweep on the nominal plant only (the default checks each
+    /// step's pick on the two combined corners and judges the step on them
+    /// when the pick's max error there is more than 5× its nominal one).
+    #[arg(long)]
+    pub nominal_sweeps: bool,
     /// Step 2: recommend this fraction of the γ̄ at which chatter or a limit
     /// cycle sets in (default 0.5; with --robust-sweeps the corners are the
     /// margin and 1 is reasonable).
@@ -140,6 +145,9 @@ fn options(a: &TuneArgs) -> CommissionOptions {
     o.overrides.delta = a.delta;
     if a.robust_sweeps {
         o.sweep_plants = SweepPlants::Corners;
+    }
+    if a.nominal_sweeps {
+        o.sweep_plants = SweepPlants::Nominal;
     }
     if let Some(f) = a.safety_factor {
         o.criteria.safety_factor = f;

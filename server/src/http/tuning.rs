@@ -26,7 +26,7 @@ use sim_core::control::ControllerConfig;
 use sim_core::tuning::{
     CommissionOptions, Criteria, GridSpec, MstaParams, PointMetrics, Progress, RobustnessOptions,
     ScenarioEval, Step, SweepError, SweepPlants, Targets, benchmark_for, commission_scenario,
-    delta_grid, gamma_bar_grid, recommend, robustness_check, sweep, window_grid, worst_over,
+    delta_grid, gamma_bar_grid, judged_sweep, robustness_check, window_grid, worst_over,
 };
 
 use super::error::{ApiError, ErrorBody};
@@ -379,7 +379,7 @@ fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<
         JobRequest::Robustness {
             options, benchmark, ..
         } => {
-            let ev = ScenarioEval::new(scenario);
+            let ev = ScenarioEval::new(scenario).with_learning_passes(options.learning_passes);
             let mut list = vec![(
                 scenario.controller.kind().to_string(),
                 scenario.controller.clone(),
@@ -414,8 +414,10 @@ struct SweepJob {
     targets: Targets,
     #[serde(default)]
     criteria: Criteria,
-    /// `nominal` (default) or `corners`: judge each point by its worst of
-    /// the nominal plant and the two combined corners.
+    /// `auto` (default: the corner plants judge when the nominal pick
+    /// degrades past `criteria.corner_degradation_factor` on them),
+    /// `nominal`, or `corners`: each point by its worst of the nominal plant
+    /// and the two combined corners.
     #[serde(default)]
     plants: SweepPlants,
 }
@@ -433,14 +435,28 @@ fn run_sweep(scenario: &Scenario, job: SweepJob, progress: &Progress) -> Result<
         Some(v) => v,
         None => default_values(job.step, &base, scenario, &eval, progress)?,
     };
-    let s = sweep(job.step, &base, &values, &eval, progress).map_err(sweep_error)?;
-    let rec = recommend(&s, &job.targets, &job.criteria);
+    progress.add_total(values.len());
+    let j = judged_sweep(
+        job.step,
+        &base,
+        &values,
+        &scenario.plant,
+        job.plants,
+        &job.targets,
+        &job.criteria,
+        &on_plants,
+        progress,
+    )
+    .map_err(sweep_error)?;
     Ok(json!({
-        "sweep": to_value(&s)?,
-        "recommendation": to_value(&rec)?,
+        "sweep": to_value(&j.sweep)?,
+        "recommendation": to_value(&j.recommendation)?,
         "targets": to_value(&job.targets)?,
         "criteria": to_value(&job.criteria)?,
         "plants": job.plants,
+        "judged_on": j.judged_on,
+        "corner_check": to_value(&j.corner_check)?,
+        "nominal_pass": to_value(&j.nominal_pass)?,
     }))
 }
 

@@ -6,13 +6,12 @@
 use serde::{Deserialize, Serialize};
 
 use super::grid::{GridSpec, delta_grid, gamma_bar_grid, window_grid};
+use super::judged::{CornerCheck, NominalPass, judged_sweep};
 use super::metrics::{Outcome, PointMetrics};
 use super::progress::Progress;
-use super::recommend::{Criteria, Recommendation, Targets, recommend};
-use super::robust::{
-    RobustnessOptions, RobustnessReport, SweepPlants, robustness_check_inner, worst_over,
-};
-use super::sweep::{MstaParams, Step, SweepError, SweepResult, sweep_inner};
+use super::recommend::{Criteria, Recommendation, Targets};
+use super::robust::{RobustnessOptions, RobustnessReport, SweepPlants, robustness_check_inner};
+use super::sweep::{MstaParams, Step, SweepError, SweepResult};
 use crate::control::{AdaptationConfig, Compensator, ControllerConfig, DriveModel};
 use crate::error::ScenarioError;
 use crate::params::PlantParams;
@@ -58,8 +57,10 @@ pub struct CommissionOptions {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adaptation: Option<AdaptationConfig>,
     pub overrides: Overrides,
-    /// The plants the sweeps judge each point on (nominal, or the worst of
-    /// nominal and the combined corners). Verification stays nominal.
+    /// The plants the sweeps judge each point on: `auto` (the default: the
+    /// corners when the nominal pick degrades past
+    /// `criteria.corner_degradation_factor`), `nominal`, or `corners` (the
+    /// worst of nominal and the combined corners). Verification stays nominal.
     pub sweep_plants: SweepPlants,
     /// `None` skips the robustness check.
     pub robustness: Option<RobustnessOptions>,
@@ -77,7 +78,7 @@ impl Default for CommissionOptions {
             compensator: Compensator::Agc,
             adaptation: None,
             overrides: Overrides::default(),
-            sweep_plants: SweepPlants::Nominal,
+            sweep_plants: SweepPlants::Auto,
             robustness: Some(RobustnessOptions::default()),
         }
     }
@@ -130,6 +131,20 @@ pub struct StepReport {
     /// The value carried forward (the recommendation or the override).
     pub chosen: f64,
     pub overridden: bool,
+    /// The plants that judged the recommendation (issue #15; reports stored
+    /// before it read as `nominal`).
+    #[serde(default = "nominal_plants")]
+    pub judged_on: SweepPlants,
+    /// `auto` sweeps: the nominal pick checked on the corner plants.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corner_check: Option<CornerCheck>,
+    /// `auto` sweeps judged on the corners: the nominal-only evidence.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nominal_pass: Option<Box<NominalPass>>,
+}
+
+fn nominal_plants() -> SweepPlants {
+    SweepPlants::Nominal
 }
 
 /// A controller's nominal run.
@@ -170,6 +185,25 @@ where
     F: Fn(&PlantParams, &ControllerConfig) -> Result<PointMetrics, E> + Sync,
     E: std::fmt::Display,
 {
+    commission_with(nominal, data_sheet, benchmark, opts, eval, eval, progress)
+}
+
+/// [`commission`] with a separate evaluation for the robustness check
+/// (`robust_eval` honours `robustness.learning_passes`).
+pub fn commission_with<F, G, E>(
+    nominal: &PlantParams,
+    data_sheet: &DriveModel,
+    benchmark: Option<&ControllerConfig>,
+    opts: &CommissionOptions,
+    eval: &F,
+    robust_eval: &G,
+    progress: &Progress,
+) -> Result<CommissioningReport, SweepError>
+where
+    F: Fn(&PlantParams, &ControllerConfig) -> Result<PointMetrics, E> + Sync,
+    G: Fn(&PlantParams, &ControllerConfig) -> Result<PointMetrics, E> + Sync,
+    E: std::fmt::Display,
+{
     opts.validate()?;
     if let Some(b) = benchmark {
         b.validate("benchmark")?;
@@ -178,38 +212,25 @@ where
     let robust_runs = opts.robustness.map_or(0, |r| r.runs(n_ctrl));
     progress.add_total(opts.sweep_runs() + n_ctrl + robust_runs);
     let on_nominal = |c: &ControllerConfig| eval(nominal, c);
-    let plants = opts.sweep_plants.plants(nominal);
-    let on_sweep_plants = |c: &ControllerConfig| worst_over(&plants, c, eval);
+    let judged_step = |step: Step, base: &MstaParams, values: &[f64]| {
+        run_step(step, base, values, nominal, opts, eval, progress)
+    };
 
     let start = MstaParams {
         adaptation: opts.adaptation,
         ..MstaParams::step2_start(opts.gamma_bar_grid.min, opts.error_unit_m, opts.compensator)
     };
     let gammas = gamma_bar_grid(&opts.gamma_bar_grid)?;
-    let s2 = run_step(
-        Step::GammaBar,
-        &start,
-        &gammas,
-        opts,
-        &on_sweep_plants,
-        progress,
-    )?;
+    let s2 = judged_step(Step::GammaBar, &start, &gammas)?;
     let p2 = start.with(Step::GammaBar, s2.chosen);
 
     let band = step_band(&s2);
     let windows = window_grid(band, opts.window_floor_m);
-    let s3 = run_step(
-        Step::IntegralWindow,
-        &p2,
-        &windows,
-        opts,
-        &on_sweep_plants,
-        progress,
-    )?;
+    let s3 = judged_step(Step::IntegralWindow, &p2, &windows)?;
     let p3 = p2.with(Step::IntegralWindow, s3.chosen);
 
     let deltas = delta_grid(&opts.delta_grid)?;
-    let s4 = run_step(Step::Delta, &p3, &deltas, opts, &on_sweep_plants, progress)?;
+    let s4 = judged_step(Step::Delta, &p3, &deltas)?;
     let final_params = p3.with(Step::Delta, s4.chosen);
 
     let msta = verify(&final_params.to_config(), &on_nominal, progress)?;
@@ -223,7 +244,13 @@ where
             if let Some(b) = &benchmark {
                 list.push(("pi_benchmark".to_string(), b.controller.clone()));
             }
-            Some(robustness_check_inner(nominal, &list, &r, eval, progress)?)
+            Some(robustness_check_inner(
+                nominal,
+                &list,
+                &r,
+                robust_eval,
+                progress,
+            )?)
         }
     };
     Ok(CommissioningReport {
@@ -252,23 +279,36 @@ fn run_step<F, E>(
     step: Step,
     base: &MstaParams,
     values: &[f64],
+    nominal: &PlantParams,
     opts: &CommissionOptions,
     eval: &F,
     progress: &Progress,
 ) -> Result<StepReport, SweepError>
 where
-    F: Fn(&ControllerConfig) -> Result<PointMetrics, E> + Sync,
+    F: Fn(&PlantParams, &ControllerConfig) -> Result<PointMetrics, E> + Sync,
     E: std::fmt::Display,
 {
-    let sweep = sweep_inner(step, base, values, eval, progress)?;
-    let recommendation = recommend(&sweep, &opts.targets, &opts.criteria);
+    let j = judged_sweep(
+        step,
+        base,
+        values,
+        nominal,
+        opts.sweep_plants,
+        &opts.targets,
+        &opts.criteria,
+        eval,
+        progress,
+    )?;
     let over = opts.overrides.get(step);
     Ok(StepReport {
         number: step.number(),
-        chosen: over.unwrap_or(recommendation.value),
+        chosen: over.unwrap_or(j.recommendation.value),
         overridden: over.is_some(),
-        sweep,
-        recommendation,
+        sweep: j.sweep,
+        recommendation: j.recommendation,
+        judged_on: j.judged_on,
+        corner_check: j.corner_check,
+        nominal_pass: j.nominal_pass,
     })
 }
 

@@ -12,6 +12,7 @@
 
 mod commission;
 mod grid;
+mod judged;
 mod metrics;
 mod progress;
 mod recommend;
@@ -21,8 +22,10 @@ mod sweep;
 
 pub use commission::{
     CommissionOptions, CommissioningReport, ControllerRun, Overrides, StepReport, commission,
+    commission_with,
 };
 pub use grid::{GridSpec, WINDOW_FACTORS, delta_grid, gamma_bar_grid, window_grid};
+pub use judged::{CornerCheck, JudgedSweep, NominalPass, corner_plants, judged_sweep};
 pub use metrics::{Outcome, PointMetrics};
 pub use progress::{Cancelled, Progress, ProgressSnapshot};
 pub use recommend::{Criteria, PointVerdict, Recommendation, Targets, recommend};

@@ -47,6 +47,15 @@ pub struct Criteria {
     /// Step 3: windows whose steady-state error is within this factor of the
     /// best count as equally good; the smallest such window wins (1.1).
     pub steady_state_tolerance: f64,
+    /// Sweeps on `auto` plants (the default): when the nominal pick's max
+    /// error on a combined corner plant exceeds this multiple of its nominal
+    /// max error, the step is judged on the corner plants (5, the issue-#15
+    /// target for the worst corner).
+    pub corner_degradation_factor: f64,
+    /// Step 2 judged on the corner plants by the `auto` rule: the safety
+    /// factor then (1: the corners are the margin; a further 0.5 costs
+    /// accuracy on every plant, docs/tuning.md).
+    pub corner_safety_factor: f64,
 }
 
 impl Default for Criteria {
@@ -58,6 +67,8 @@ impl Default for Criteria {
             max_error_factor: 1.2,
             safety_factor: 0.5,
             steady_state_tolerance: 1.1,
+            corner_degradation_factor: 5.0,
+            corner_safety_factor: 1.0,
         }
     }
 }
@@ -82,6 +93,13 @@ impl Criteria {
                 1.0,
                 100.0,
             ),
+            (
+                "corner_degradation_factor",
+                self.corner_degradation_factor,
+                1.0,
+                1e6,
+            ),
+            ("corner_safety_factor", self.corner_safety_factor, 0.01, 1.0),
         ];
         for (name, v, lo, hi) in checks {
             if !(v.is_finite() && (lo..=hi).contains(&v)) {

@@ -236,8 +236,14 @@ pub fn combined_corners(r: &PerturbationRanges, seed: u64) -> [PlantCase; 2] {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SweepPlants {
-    /// The nominal twin only (the seed's guide, on the data-sheet plant).
+    /// The default (issue #15): the nominal twin, then the nominal pick on
+    /// the two combined corners; when its max error there exceeds
+    /// `criteria.corner_degradation_factor` × its nominal one (or a corner
+    /// run fails), the step is judged as with `corners` and the reason says
+    /// so ([`super::judged_sweep`]).
     #[default]
+    Auto,
+    /// The nominal twin only (the seed's guide, on the data-sheet plant).
     Nominal,
     /// The worst of the nominal plant and the two combined corners of the
     /// default ranges (seed 1): a point is only as good as its worst plant,
@@ -246,7 +252,8 @@ pub enum SweepPlants {
 }
 
 impl SweepPlants {
-    /// The true plants to run each grid point on, nominal first.
+    /// The true plants to run each grid point on first, nominal first
+    /// (`auto` starts on the nominal twin alone).
     pub fn plants(self, nominal: &PlantParams) -> Vec<PlantParams> {
         let mut v = vec![nominal.clone()];
         if self == Self::Corners {
@@ -466,6 +473,12 @@ pub struct RobustnessOptions {
     pub samples: usize,
     /// Seed of the Monte Carlo draws and the noise.
     pub seed: u64,
+    /// Passes of the program each case runs before the judged pass (0: the
+    /// judged pass starts from the data sheet). With 1 an adaptive AGC is
+    /// judged warmed up, as on the machine after its first cycle (issue #15);
+    /// the evaluation must honour it ([`super::ScenarioEval::with_learning_passes`]).
+    #[serde(default)]
+    pub learning_passes: u32,
 }
 
 impl Default for RobustnessOptions {
@@ -475,6 +488,7 @@ impl Default for RobustnessOptions {
             thresholds: VerdictThresholds::default(),
             samples: 24,
             seed: 1,
+            learning_passes: 0,
         }
     }
 }
@@ -482,10 +496,22 @@ impl Default for RobustnessOptions {
 /// Most Monte Carlo samples accepted.
 pub const MAX_SAMPLES: usize = 2000;
 
+/// Most learning passes accepted (each is one more run of the program).
+pub const MAX_LEARNING_PASSES: u32 = 5;
+
 impl RobustnessOptions {
     pub fn validate(&self, prefix: &str) -> Result<(), ScenarioError> {
         self.ranges.validate(&format!("{prefix}.ranges"))?;
         self.thresholds.validate(&format!("{prefix}.thresholds"))?;
+        if self.learning_passes > MAX_LEARNING_PASSES {
+            return Err(ScenarioError::new(
+                format!("{prefix}.learning_passes"),
+                format!(
+                    "must be 0 … {MAX_LEARNING_PASSES} (got {})",
+                    self.learning_passes
+                ),
+            ));
+        }
         if self.samples > MAX_SAMPLES {
             return Err(ScenarioError::new(
                 format!("{prefix}.samples"),

@@ -5,7 +5,7 @@
 
 use serde::Serialize;
 
-use super::commission::{CommissionOptions, CommissioningReport, commission};
+use super::commission::{CommissionOptions, CommissioningReport, commission_with};
 use super::metrics::PointMetrics;
 use super::progress::Progress;
 use super::sweep::SweepError;
@@ -34,6 +34,8 @@ impl From<&Metrics> for PointMetrics {
 pub struct ScenarioEval {
     scenario: Scenario,
     drive: DriveModel,
+    /// Passes of the program run before the judged run (issue #15).
+    learning_passes: u32,
 }
 
 /// Sweeps need metrics only: no trace is kept.
@@ -48,7 +50,17 @@ impl ScenarioEval {
         Self {
             drive: DriveModel::from_plant(&scenario.plant),
             scenario: scenario.clone(),
+            learning_passes: 0,
         }
+    }
+
+    /// Judge each run only after `passes` passes of the program in the same
+    /// closed loop (issue #15): an adaptive AGC starts the judged run with
+    /// the ρ̂ it learned, as it would on the machine after the first cycles.
+    /// Every controller gets the same passes (integrators carry over too).
+    pub fn with_learning_passes(mut self, passes: u32) -> Self {
+        self.learning_passes = passes;
+        self
     }
 
     pub fn scenario(&self) -> &Scenario {
@@ -68,7 +80,22 @@ impl ScenarioEval {
         let mut s = self.scenario.clone();
         s.plant = plant.clone();
         s.controller = controller.clone();
-        run_with_drive(&s, self.drive.clone(), &NO_TRACE).map(|r| PointMetrics::from(&r.metrics))
+        let n = self.learning_passes;
+        if n == 0 {
+            return run_with_drive(&s, self.drive.clone(), &NO_TRACE)
+                .map(|r| PointMetrics::from(&r.metrics));
+        }
+        // The learning passes come first; the judged run is what follows.
+        s.reference.repeat += n;
+        s.sim.duration_s += f64::from(n) * s.reference.pass_s();
+        let r = run_with_drive(&s, self.drive.clone(), &NO_TRACE)?;
+        let judged: Vec<PointMetrics> = r
+            .cycles
+            .iter()
+            .skip(n as usize)
+            .map(PointMetrics::from)
+            .collect();
+        Ok(PointMetrics::worst_of(&judged).unwrap_or_else(|| PointMetrics::from(&r.metrics)))
     }
 
     /// Simulate `controller` on the nominal plant.
@@ -117,13 +144,17 @@ pub fn commission_scenario(
     opts.window_floor_m = opts
         .window_floor_m
         .max(scenario.plant.sensors.position_resolution_m);
+    let passes = opts.robustness.map_or(0, |r| r.learning_passes);
+    let warm = ev.clone().with_learning_passes(passes);
     let eval = |p: &PlantParams, c: &ControllerConfig| ev.run(p, c);
-    commission(
+    let robust_eval = |p: &PlantParams, c: &ControllerConfig| warm.run(p, c);
+    commission_with(
         &scenario.plant,
         ev.drive(),
         benchmark,
         &opts,
         &eval,
+        &robust_eval,
         progress,
     )
 }
