@@ -178,11 +178,26 @@ pub fn verify(sc: &Scenario) -> Result<Value, String> {
     };
     Ok(json!({
         "controller": { "config": to_json(&sc.controller), "metrics": ours.metrics,
-                        "trace": crate::http::trace_columns(&ours.trace) },
+                        "trace": trace_columns(&ours.trace) },
         "pi_benchmark": { "config": to_json(&pi_config), "design": to_json(&pi), "metrics": bench.metrics,
-                          "trace": crate::http::trace_columns(&bench.trace) },
+                          "trace": trace_columns(&bench.trace) },
         "ratio_to_pi": { "rms_error": ratio("rms_error_m"), "max_error": ratio("max_error_m") },
     }))
+}
+
+/// The trace column-major: `{"t_s": […], "x_ref_m": […], …}` (all `Sample::COLUMNS`).
+pub fn trace_columns(trace: &[Sample]) -> Value {
+    let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(trace.len()); Sample::COLUMNS.len()];
+    for s in trace {
+        for (c, v) in cols.iter_mut().zip(s.values()) {
+            c.push(v);
+        }
+    }
+    let map = Sample::COLUMNS
+        .iter()
+        .zip(cols)
+        .map(|(k, v)| (k.to_string(), Value::from(v)));
+    Value::Object(map.collect())
 }
 
 /// Every n-th control sample goes into the verify traces.

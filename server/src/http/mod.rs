@@ -41,7 +41,6 @@ use utoipa_swagger_ui::SwaggerUi;
 use crate::state::AppState;
 use error::ApiError;
 
-pub use simulate::to_columns as trace_columns;
 pub use stream::{Incoming, Outgoing, serve_viewer};
 
 #[derive(OpenApi)]

@@ -82,7 +82,7 @@ pub async fn simulate(
     let body = SimulateResult {
         metrics: run.metrics,
         cycles: run.cycles,
-        trace: (keep > 0).then(|| to_columns(&run.trace)),
+        trace: (keep > 0).then(|| crate::engine::trace_columns(&run.trace)),
         decimate,
         trace_truncated: run.trace_truncated,
     };
@@ -189,21 +189,6 @@ where
         }
     };
     out.map_err(|e| ApiError::unprocessable("simulation_failed", e))
-}
-
-/// The trace column-major: `{"t_s": […], "x_ref_m": […], …}` (all `Sample::COLUMNS`).
-pub fn to_columns(trace: &[Sample]) -> Value {
-    let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(trace.len()); Sample::COLUMNS.len()];
-    for s in trace {
-        for (c, v) in cols.iter_mut().zip(s.values()) {
-            c.push(v);
-        }
-    }
-    let map = Sample::COLUMNS
-        .iter()
-        .zip(cols)
-        .map(|(k, v)| (k.to_string(), Value::from(v)));
-    Value::Object(map.collect())
 }
 
 fn csv_response(metrics: &Value, trace: &[Sample]) -> Response {
