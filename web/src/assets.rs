@@ -38,6 +38,7 @@ static ASSETS: &[Asset] = &[
     own!("api.js", "text/javascript; charset=utf-8"),
     own!("plots.js", "text/javascript; charset=utf-8"),
     own!("tuning.js", "text/javascript; charset=utf-8"),
+    own!("measured.js", "text/javascript; charset=utf-8"),
     own!("wizard.js", "text/javascript; charset=utf-8"),
     own!("favicon.svg", "image/svg+xml"),
     vendor!(
