@@ -4,6 +4,7 @@
 //! render without going through HTTP.
 
 pub mod assets;
+pub mod excite;
 mod pages;
 pub mod sheet;
 pub mod steps;

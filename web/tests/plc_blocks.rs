@@ -922,3 +922,70 @@ fn plcopen_blocks_compile_and_match_sim_core() {
     let real = plc::st_from_plcopen(&sheet::to_plcopen_xml(&sheet, REAL)).expect("parses");
     m.compile(&real).expect("REAL PLCopen bodies compile");
 }
+
+// ---------- the identification experiment (issue #12) ----------
+
+/// `HtExcite` (`hydrotune excite --format st`) compiled by iec2c and run
+/// cycle by cycle at 1 kHz with the axis in mid-stroke: its command must be
+/// the program's (REAL arithmetic: within 0.01 % command, one cycle's
+/// slack at each piece boundary), `Finished` must rise at the end, and a
+/// position outside the band must trip it to 0 %.
+#[test]
+fn excitation_block_compiles_with_matiec_and_plays_the_program() {
+    let Some(m) = Matiec::find() else { return };
+    use plc::Io::{Bool, Float};
+    let sc = scenario("axis3_tc3", None);
+    let program = sim_core::identify::excite::standard_program(&sc.plant);
+    let st = web::excite::excitation_st(&program);
+    let spec = BlockSpec {
+        name: "HTEXCITE",
+        inputs: vec![("RUN", Bool), ("CYCLES", Float), ("POSMM", Float)],
+        outputs: vec![("CMDPCT", Float), ("FINISHED", Bool), ("TRIPPED", Bool)],
+    };
+    let driver = m
+        .driver(&st, &spec, true)
+        .unwrap_or_else(|e| panic!("{e}\n{st}"));
+    let dt = 1e-3;
+    let mid_mm = 1e3 * 0.5 * (program.band_m.0 + program.band_m.1);
+    let n = (program.duration_s() / dt).round() as usize;
+    let mut rows: Vec<Vec<f64>> = (0..n + 5).map(|_| vec![1.0, dt, mid_mm]).collect();
+    let out = driver.run(&rows);
+    let boundaries: Vec<f64> = program
+        .pieces
+        .iter()
+        .scan(0.0, |t, p| {
+            *t += p.duration_s();
+            Some(*t)
+        })
+        .collect();
+    let near_boundary = |t: f64| boundaries.iter().any(|b| (t - b).abs() < 1.5 * dt);
+    let mut worst = (0.0f64, 0usize);
+    for (k, o) in out.iter().enumerate().take(n) {
+        let t = k as f64 * dt;
+        if near_boundary(t) {
+            continue;
+        }
+        let d = (o[0] - 100.0 * program.at(t)).abs();
+        if d > worst.0 {
+            worst = (d, k);
+        }
+    }
+    eprintln!(
+        "HtExcite over {n} cycles: worst |CmdPct − program| {:.2e} % at cycle {}",
+        worst.0, worst.1
+    );
+    assert!(
+        worst.0 < 0.01,
+        "CmdPct off by {} % at cycle {}",
+        worst.0,
+        worst.1
+    );
+    assert_eq!(out[n + 2][1], 1.0, "Finished after the last piece");
+    assert_eq!(out[n + 2][0], 0.0);
+    // Leaving the band trips the block and holds the command at 0 %.
+    rows.truncate(1000);
+    rows[500][2] = 1e3 * program.band_m.1 + 1.0;
+    let out = driver.run(&rows);
+    assert_eq!((out[499][2], out[500][2], out[999][2]), (0.0, 1.0, 1.0));
+    assert!(out[501..].iter().all(|o| o[0] == 0.0));
+}
