@@ -47,6 +47,7 @@ pub fn check(doc: &Value, sc: &Scenario, cat: &valve_catalog::Catalog) -> AxisLi
     let capacity = [cap("extend") * 1e3, cap("retract") * 1e3];
     let utilisation = [util("extend"), util("retract")];
     warnings.extend(pressure_warnings(sc, cat));
+    warnings.extend(relief_warnings(sc));
     warnings.extend(stale_warnings(doc, sc));
     AxisLimits {
         blocker: blocker(sc, peak, capacity, utilisation),
@@ -132,6 +133,56 @@ fn pressure_warnings(sc: &Scenario, cat: &valve_catalog::Catalog) -> Vec<Value> 
                 ),
             }));
         }
+    }
+    out
+}
+
+/// Relief valves the program would open (issue #14): the chamber pressures
+/// the program's worst force needs (flow balance, `program_pressure_demand`)
+/// above a port relief's cracking pressure, and a supply relief that
+/// cracks below a pump's set pressure (it would pass the pump's flow).
+fn relief_warnings(sc: &Scenario) -> Vec<Value> {
+    use sim_core::params::SupplyParams;
+    let p = &sc.plant;
+    let r = &p.relief;
+    let mut out = Vec::new();
+    let p_t = p.supply.tank_pressure_pa();
+    if r.port_a.is_some() || r.port_b.is_some() {
+        let dt = sc.sim.control_period_s.max(1e-3);
+        let d = sim_core::plant::relief::program_pressure_demand(p, &sc.reference, dt);
+        for (port, valve, need, t) in [
+            ("A", &r.port_a, d.chamber_a_pa, d.t_a_s),
+            ("B", &r.port_b, d.chamber_b_pa, d.t_b_s),
+        ] {
+            let Some(v) = valve.filter(|v| need > p_t + v.cracking_pa) else {
+                continue;
+            };
+            out.push(json!({
+                "code": "relief_opens",
+                "message": format!(
+                    "The program needs about {} bar in chamber {port} at t = {} s, above the {port}-port \
+                     relief's {} bar cracking pressure: the relief will open there and the axis lose \
+                     force (it lags and dissipates energy). Raise the relief setting if the cylinder is \
+                     rated for it, or make that move gentler",
+                    round(need / 1e5),
+                    round(t),
+                    round((p_t + v.cracking_pa) / 1e5)
+                ),
+            }));
+        }
+    }
+    if let (Some(v), SupplyParams::Pump { pump, .. }) = (&r.supply, &p.supply)
+        && p_t + v.cracking_pa < pump.set_pressure_pa
+    {
+        out.push(json!({
+            "code": "supply_relief_below_set_pressure",
+            "message": format!(
+                "The supply relief cracks at {} bar, below the pump's {} bar set pressure: it \
+                 passes the pump's surplus flow all the time; set it above the set pressure",
+                round((p_t + v.cracking_pa) / 1e5),
+                round(pump.set_pressure_pa / 1e5)
+            ),
+        }));
     }
     out
 }
@@ -233,6 +284,56 @@ mod tests {
             (sc.plant.valve.dynamics.slew_per_s - 15.0).abs() < 1e-9,
             "4WRTE slew (4.27)"
         );
+    }
+
+    fn with_port_reliefs(name: &str, cracking_pa: f64) -> Scenario {
+        let mut doc = sim_core::presets::scenario_document(name).expect("preset");
+        let r = json!({"cracking_pressure_pa": cracking_pa, "override_pa": 1e6,
+                       "rated_flow_m3_s": 0.003});
+        doc["axis"]["relief_valves"] = json!({"port_a": r, "port_b": r});
+        Scenario::from_value(doc, &sim_core::NoCatalog).expect("valid")
+    }
+
+    /// A port relief set below what the program needs is reported, and the
+    /// twin agrees that it opens (energy dissipated); one set well above
+    /// the demand is not reported and stays shut.
+    #[test]
+    fn a_program_that_would_open_a_port_relief_is_warned_about() {
+        let codes = |sc: &Scenario| {
+            relief_warnings(sc)
+                .iter()
+                .map(|w| w["code"].as_str().unwrap_or("").to_string())
+                .collect::<Vec<_>>()
+        };
+        let energy = |sc: &Scenario| {
+            let opts = sim_core::sim::RunOptions {
+                trace_every: 1,
+                max_samples: 0,
+            };
+            sim_core::sim::run(sc, &opts)
+                .expect("run")
+                .metrics
+                .relief_energy_j
+        };
+        let d = sim_core::plant::relief::program_pressure_demand(
+            &with_port_reliefs("axis3_tc3", 3e7).plant,
+            &with_port_reliefs("axis3_tc3", 3e7).reference,
+            1e-3,
+        );
+        let need = d.chamber_a_pa.max(d.chamber_b_pa);
+        let low = with_port_reliefs("axis3_tc3", 0.8 * need);
+        assert!(codes(&low).contains(&"relief_opens".to_string()), "{need}");
+        assert!(energy(&low) > 0.0);
+        let high = with_port_reliefs("axis3_tc3", 1.5 * need);
+        assert!(codes(&high).is_empty(), "{:?}", relief_warnings(&high));
+        assert_eq!(energy(&high), 0.0);
+        // A supply relief below a pump's set pressure passes its flow.
+        let mut doc = sim_core::presets::scenario_document("axis3_tc3").expect("preset");
+        doc["axis"]["supply"] = json!({"kind": "pump", "set_pressure_pa": 2e7});
+        doc["axis"]["relief_valves"] = json!({"supply": {"cracking_pressure_pa": 1.6e7,
+            "override_pa": 1e6, "rated_flow_m3_s": 0.005}});
+        let sc = Scenario::from_value(doc, &sim_core::NoCatalog).expect("valid");
+        assert_eq!(codes(&sc), ["supply_relief_below_set_pressure"]);
     }
 
     #[test]

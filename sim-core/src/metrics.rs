@@ -73,6 +73,14 @@ pub struct Metrics {
     /// Largest peak-to-peak error of a dwell flagged as a limit cycle, m.
     pub limit_cycle_p2p_m: f64,
     pub settling_band_m: f64,
+    /// Highest chamber pressure P_A or P_B at a control instant, Pa
+    /// (absent in metrics logged before issue #14: 0).
+    #[serde(default)]
+    pub max_chamber_pressure_pa: f64,
+    /// Energy dissipated in relief and anti-cavitation valves, J (issue
+    /// #14; 0 with none fitted; set by whole runs, see [`MetricsAccumulator::set_relief_energy_j`]).
+    #[serde(default)]
+    pub relief_energy_j: f64,
     pub moves: Vec<MoveMetrics>,
     pub dwells: Vec<DwellMetrics>,
 }
@@ -92,6 +100,8 @@ pub struct MetricsAccumulator {
     max_e: f64,
     sum_u2: f64,
     max_u: f64,
+    max_p: f64,
+    relief_energy_j: f64,
     n_sat: usize,
     tv_u: f64,
     last_u: Option<f64>,
@@ -164,10 +174,18 @@ impl MetricsAccumulator {
             max_e: 0.0,
             sum_u2: 0.0,
             max_u: 0.0,
+            max_p: 0.0,
+            relief_energy_j: 0.0,
             n_sat: 0,
             tv_u: 0.0,
             last_u: None,
         }
+    }
+
+    /// The energy dissipated in relief valves over this run or cycle, J
+    /// (a plant quantity the samples do not carry; the runner sets it).
+    pub fn set_relief_energy_j(&mut self, j: f64) {
+        self.relief_energy_j = j;
     }
 
     /// Feed one sample.
@@ -178,6 +196,7 @@ impl MetricsAccumulator {
         self.max_e = self.max_e.max(e.abs());
         self.sum_u2 += u * u;
         self.max_u = self.max_u.max(u.abs());
+        self.max_p = self.max_p.max(s.p_a_pa).max(s.p_b_pa);
         if u.abs() >= SATURATED {
             self.n_sat += 1;
         }
@@ -248,6 +267,8 @@ impl MetricsAccumulator {
             limit_cycle_detected: !lc.is_empty(),
             limit_cycle_p2p_m: lc.iter().map(|d| d.error_p2p_m).fold(0.0, f64::max),
             settling_band_m: self.band,
+            max_chamber_pressure_pa: self.max_p,
+            relief_energy_j: self.relief_energy_j,
             moves,
             dwells,
         }

@@ -207,6 +207,92 @@ pub enum SupplyParams {
     },
 }
 
+/// Flow characteristic of a relief or check valve above its cracking
+/// pressure (issue #14). Both pass through Q = 0 at cracking and through
+/// the rated flow at cracking + override.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ReliefCharacteristic {
+    /// Q = Q_rated·Δ/Δp_ovr: a direct-acting poppet whose opening grows
+    /// with the pressure above cracking (the usual data-sheet p–Q line).
+    #[default]
+    Linear,
+    /// Q = Q_rated·(Δ/Δp_ovr)²: opens softly (zero slope at cracking).
+    Quadratic,
+}
+
+/// One pressure relief or anti-cavitation check valve (issue #14): it
+/// opens when the pressure difference across it exceeds `cracking_pa` and
+/// passes `rated_flow_m3_s` at `cracking_pa + override_pa`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ReliefValveParams {
+    /// Cracking (opening) pressure difference, Pa.
+    pub cracking_pa: f64,
+    /// Pressure override (gradient): rise above cracking at rated flow, Pa.
+    pub override_pa: f64,
+    /// Flow at cracking + override, m³/s.
+    pub rated_flow_m3_s: f64,
+    pub characteristic: ReliefCharacteristic,
+}
+
+impl ReliefValveParams {
+    /// Flow through the valve for the pressure difference `dp` across it
+    /// (inlet − outlet), m³/s; zero at or below cracking.
+    #[inline]
+    pub fn flow_m3_s(&self, dp: f64) -> f64 {
+        let excess = dp - self.cracking_pa;
+        if excess <= 0.0 {
+            return 0.0;
+        }
+        let r = excess / self.override_pa;
+        match self.characteristic {
+            ReliefCharacteristic::Linear => self.rated_flow_m3_s * r,
+            ReliefCharacteristic::Quadratic => self.rated_flow_m3_s * r * r,
+        }
+    }
+
+    /// dQ/d(dp) at `dp`, m³/s/Pa (zero below cracking).
+    #[inline]
+    pub fn slope_m3_s_pa(&self, dp: f64) -> f64 {
+        let excess = dp - self.cracking_pa;
+        if excess <= 0.0 {
+            return 0.0;
+        }
+        let g = self.rated_flow_m3_s / self.override_pa;
+        match self.characteristic {
+            ReliefCharacteristic::Linear => g,
+            ReliefCharacteristic::Quadratic => 2.0 * g * excess / self.override_pa,
+        }
+    }
+}
+
+/// Relief and anti-cavitation valves of one axis (issue #14); all off by
+/// default (no data sheet in the catalogue gives them).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct ReliefParams {
+    /// Supply relief P → T (the power unit's pressure relief).
+    pub supply: Option<ReliefValveParams>,
+    /// Cylinder-port relief A → T.
+    pub port_a: Option<ReliefValveParams>,
+    /// Cylinder-port relief B → T.
+    pub port_b: Option<ReliefValveParams>,
+    /// Anti-cavitation check valve T → A (opens when P_T − P_A > cracking).
+    pub anti_cavitation_a: Option<ReliefValveParams>,
+    /// Anti-cavitation check valve T → B.
+    pub anti_cavitation_b: Option<ReliefValveParams>,
+}
+
+impl ReliefParams {
+    /// True if any valve is fitted.
+    pub fn any(&self) -> bool {
+        self.supply.is_some()
+            || self.port_a.is_some()
+            || self.port_b.is_some()
+            || self.anti_cavitation_a.is_some()
+            || self.anti_cavitation_b.is_some()
+    }
+}
+
 /// Sensors (SPEC §3.7). Standard deviations of white noise; 0 disables.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct SensorParams {
@@ -228,6 +314,9 @@ pub struct PlantParams {
     pub leakage: LeakageParams,
     pub supply: SupplyParams,
     pub sensors: SensorParams,
+    /// Relief and anti-cavitation valves (issue #14; none by default).
+    #[serde(default)]
+    pub relief: ReliefParams,
 }
 
 /// Standard gravity, m/s².

@@ -204,6 +204,7 @@ pub fn axis2() -> PlantParams {
         leakage: bench_leakage(),
         supply: bench_supply(),
         sensors: bench_sensors(),
+        relief: Default::default(),
     }
 }
 
@@ -264,6 +265,7 @@ pub fn axis3() -> PlantParams {
         leakage: bench_leakage(),
         supply: bench_supply(),
         sensors: bench_sensors(),
+        relief: Default::default(),
     }
 }
 

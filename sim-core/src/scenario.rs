@@ -14,8 +14,8 @@ use crate::control::ControllerConfig;
 use crate::error::ScenarioError;
 use crate::params::{
     BoomParams, CylinderParams, FlowCurve, FluidParams, FrictionParams, G_M_S2, LeakageParams,
-    LoadParams, PlantParams, PumpParams, SensorParams, SupplyParams, ValveDynamics, ValveOrder,
-    ValveParams,
+    LoadParams, PlantParams, PumpParams, ReliefCharacteristic, ReliefParams, ReliefValveParams,
+    SensorParams, SupplyParams, ValveDynamics, ValveOrder, ValveParams,
 };
 use crate::plant::events::Event;
 use crate::plant::validate::{in_left_open, in_range};
@@ -177,6 +177,7 @@ fn build_plant(a: &RawAxis, resolver: &dyn ValveResolver) -> Result<PlantParams,
     let valve = build_valve(&a.valve, resolver)?;
     let cylinder = build_cylinder(&a.cylinder)?;
     let load = build_load(&a.load)?;
+    let supply = build_supply(&a.supply)?;
     let plant = PlantParams {
         valve,
         cylinder,
@@ -188,8 +189,9 @@ fn build_plant(a: &RawAxis, resolver: &dyn ValveResolver) -> Result<PlantParams,
             external_a_m3_s_pa: a.leakage.external_a_m3_s_pa.unwrap_or(0.0),
             external_b_m3_s_pa: a.leakage.external_b_m3_s_pa.unwrap_or(0.0),
         },
-        supply: build_supply(&a.supply)?,
+        supply,
         sensors: build_sensors(&a.sensors),
+        relief: build_relief(a.relief_valves.as_ref(), &supply)?,
     };
     plant.validate()?;
     Ok(plant)
@@ -465,6 +467,88 @@ fn build_supply(s: &RawSupply) -> Result<SupplyParams, ScenarioError> {
         }
         k => Err(kind_error(&format!("{p}.kind"), k, &["constant", "pump"])),
     }
+}
+
+/// `axis.relief_valves` (issue #14): every valve optional, none by default.
+fn build_relief(
+    r: Option<&RawReliefValves>,
+    supply: &SupplyParams,
+) -> Result<ReliefParams, ScenarioError> {
+    let Some(r) = r else {
+        return Ok(ReliefParams::default());
+    };
+    let p = "axis.relief_valves";
+    let one = |name: &str, v: &Option<RawReliefValve>, lo: f64, hi: f64| {
+        v.as_ref()
+            .map(|v| build_relief_valve(&format!("{p}.{name}"), v, lo, hi))
+            .transpose()
+    };
+    let relief = ReliefParams {
+        supply: one("supply", &r.supply, 1e5, 1e8)?,
+        port_a: one("port_a", &r.port_a, 1e5, 1e8)?,
+        port_b: one("port_b", &r.port_b, 1e5, 1e8)?,
+        anti_cavitation_a: one("anti_cavitation_a", &r.anti_cavitation_a, 0.0, 1e6)?,
+        anti_cavitation_b: one("anti_cavitation_b", &r.anti_cavitation_b, 0.0, 1e6)?,
+    };
+    // An ideal constant source holds P_S: a relief that cracks below it
+    // would have to pass the source's (unbounded) flow.
+    if let (
+        Some(v),
+        SupplyParams::Constant {
+            pressure_pa,
+            tank_pressure_pa,
+        },
+    ) = (&relief.supply, supply)
+    {
+        let dp = pressure_pa - tank_pressure_pa;
+        if v.cracking_pa < dp {
+            return Err(ScenarioError::new(
+                format!("{p}.supply.cracking_pressure_pa"),
+                format!(
+                    "must be at least the supply pressure difference P_S − P_T = {} Pa \
+                     ({} bar) for a constant supply, got {} Pa",
+                    dp,
+                    dp * 1e-5,
+                    v.cracking_pa
+                ),
+            ));
+        }
+    }
+    Ok(relief)
+}
+
+/// One relief or check valve; `lo`, `hi` bound its cracking pressure, Pa.
+fn build_relief_valve(
+    p: &str,
+    v: &RawReliefValve,
+    lo: f64,
+    hi: f64,
+) -> Result<ReliefValveParams, ScenarioError> {
+    in_range(
+        &format!("{p}.cracking_pressure_pa"),
+        v.cracking_pressure_pa,
+        lo,
+        hi,
+    )?;
+    in_left_open(&format!("{p}.override_pa"), v.override_pa, 0.0, 1e7)?;
+    in_left_open(&format!("{p}.rated_flow_m3_s"), v.rated_flow_m3_s, 0.0, 0.5)?;
+    let characteristic = match v.characteristic.as_deref() {
+        None | Some("linear") => ReliefCharacteristic::Linear,
+        Some("quadratic") => ReliefCharacteristic::Quadratic,
+        Some(k) => {
+            return Err(kind_error(
+                &format!("{p}.characteristic"),
+                k,
+                &["linear", "quadratic"],
+            ));
+        }
+    };
+    Ok(ReliefValveParams {
+        cracking_pa: v.cracking_pressure_pa,
+        override_pa: v.override_pa,
+        rated_flow_m3_s: v.rated_flow_m3_s,
+        characteristic,
+    })
 }
 
 fn build_sensors(s: &RawSensors) -> SensorParams {

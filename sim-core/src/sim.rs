@@ -311,6 +311,8 @@ fn run_simulation(
     let single = program.single_pass();
     let mut overall = MetricsAccumulator::new(program, 0.0, period);
     let mut cycle: Option<(u64, MetricsAccumulator)> = None;
+    // Relief energy at the start of the current cycle, J.
+    let mut cycle_energy0 = 0.0;
     let mut cycles = Vec::new();
     let mut trace = Vec::new();
     let mut truncated = false;
@@ -319,14 +321,18 @@ fn run_simulation(
         if i % CANCEL_CHECK_EVERY == 0 && cancelled() {
             return Err(SimError::Cancelled { t_s: sim.time_s() });
         }
+        let energy_before = sim.plant().relief_energy_j();
         let s = sim.step()?;
+        let energy = sim.plant().relief_energy_j();
         overall.push(&s);
+        overall.set_relief_energy_j(energy);
         let c = (s.t_s / program.pass_s() + 1e-9).floor() as u64;
         if c < program.repeat as u64 {
             if cycle.as_ref().is_none_or(|(idx, _)| *idx != c) {
                 if let Some((_, acc)) = cycle.take() {
                     cycles.push(acc.finish());
                 }
+                cycle_energy0 = energy_before;
                 cycle = Some((
                     c,
                     MetricsAccumulator::new(&single, c as f64 * program.pass_s(), period),
@@ -334,6 +340,7 @@ fn run_simulation(
             }
             if let Some((_, acc)) = cycle.as_mut() {
                 acc.push(&s);
+                acc.set_relief_energy_j(energy - cycle_energy0);
             }
         }
         if i % every == 0 {

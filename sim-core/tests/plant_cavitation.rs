@@ -6,12 +6,13 @@
 //!     ∫ Q_net dt − ∫ V/β_e(P) dP + ΔV_void = 0
 //!
 //! (Q_net = valve flow − A·v − leakage, the right-hand side of (2.56),
-//! (2.57)), with the ∫ dP/β_e of (2.58) by quadrature between samples.
+//! (2.57)), with the ∫ dP/β_e of the plant's (2.58) table by quadrature
+//! between samples.
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use serde_json::{Value, json};
-use sim_core::params::FluidParams;
+use sim_core::plant::fluid::BulkModulus;
 use sim_core::{NoCatalog, Scenario, Simulation, presets};
 
 /// Control period of these runs: the balance is integrated per sample.
@@ -31,14 +32,18 @@ fn axis(gravity_n: f64, mass_kg: f64, air: f64, command: &[(f64, f64)], duration
     d
 }
 
-/// ∫ dP/β_e(P) from `p0` to `p1` (Simpson, 32 intervals).
-fn compliance_integral(fluid: &FluidParams, p0: f64, p1: f64) -> f64 {
+/// ∫ dP/β_e(P) from `p0` to `p1` (Simpson, 32 intervals), with the plant's
+/// own β_e table: this is a test of conservation, not of the table's
+/// accuracy against (2.58) (`plant_physics`; it is up to 1.2 % off near
+/// vacuum, which in a chamber held there for long — a relief letting an
+/// overrunning load run — would show as a 0.3 % residual).
+fn compliance_integral(beta: &BulkModulus, p0: f64, p1: f64) -> f64 {
     if p0 == p1 {
         return 0.0;
     }
     let n = 32;
     let h = (p1 - p0) / n as f64;
-    let f = |p: f64| 1.0 / fluid.effective_bulk_modulus_pa(p);
+    let f = |p: f64| 1.0 / beta.at(p);
     let inner: f64 = (1..n)
         .map(|i| f(p0 + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 })
         .sum();
@@ -46,16 +51,29 @@ fn compliance_integral(fluid: &FluidParams, p0: f64, p1: f64) -> f64 {
 }
 
 /// Balance of one run: (largest |residual| of A and B, oil throughput
-/// ∫|Q_net| dt, largest void volume), m³.
+/// ∫|Q_net| dt, largest void volume), m³, and the relief energy, J.
 struct Balance {
     residual_m3: f64,
     throughput_m3: f64,
     max_void_m3: f64,
+    relief_energy_j: f64,
+}
+
+/// Port reliefs A → T, B → T cracking at `cracking_pa` (10 bar override,
+/// 200 l/min) and anti-cavitation check valves T → A, T → B (0.3 bar):
+/// their flows are part of Q_net (issue #14).
+fn with_reliefs(mut d: Value, cracking_pa: f64) -> Value {
+    let r = |c: f64, o: f64| json!({"cracking_pressure_pa": c, "override_pa": o, "rated_flow_m3_s": 200.0 / 60_000.0});
+    d["axis"]["relief_valves"] = json!({
+        "port_a": r(cracking_pa, 1e6), "port_b": r(cracking_pa, 1e6),
+        "anti_cavitation_a": r(3e4, 2e5), "anti_cavitation_b": r(3e4, 2e5),
+    });
+    d
 }
 
 fn balance(d: Value) -> Balance {
     let s = Scenario::from_value(d, &NoCatalog).unwrap_or_else(|e| panic!("{e}"));
-    let fluid = s.plant.fluid;
+    let fluid = BulkModulus::new(&s.plant.fluid);
     let mut sim = Simulation::new(&s).expect("sim");
     let read = |sim: &Simulation| {
         let p = sim.plant();
@@ -90,6 +108,7 @@ fn balance(d: Value) -> Balance {
         residual_m3: res[0].abs().max(res[1].abs()),
         throughput_m3: through,
         max_void_m3: max_void,
+        relief_energy_j: sim.plant().relief_energy_j(),
     }
 }
 
@@ -126,6 +145,35 @@ fn overrunning_load_opens_a_void_and_pays_it_back() {
     );
 }
 
+/// The overrunning case with port reliefs (they open: the load drives B
+/// above 160 bar) and check valves (they feed A): the balance, relief and
+/// check flows included, still closes.
+#[test]
+fn balance_closes_with_reliefs_and_check_valves_open() {
+    let d = axis(
+        -60_000.0,
+        800.0,
+        0.0,
+        &[(0.0, 1.0), (0.15, -0.3), (0.3, 0.0)],
+        0.6,
+    );
+    let b = balance(with_reliefs(d, 1.6e7));
+    eprintln!(
+        "void {:.3e} m³, residual {:.3e} m³, throughput {:.3e} m³, relief {:.0} J",
+        b.max_void_m3, b.residual_m3, b.throughput_m3, b.relief_energy_j
+    );
+    assert!(
+        b.relief_energy_j > 100.0,
+        "no relief opened: {} J",
+        b.relief_energy_j
+    );
+    assert!(
+        b.residual_m3 < TOLERANCE * (b.throughput_m3 + b.max_void_m3),
+        "residual {:e} m³",
+        b.residual_m3
+    );
+}
+
 proptest! {
     #![proptest_config(Config {
         cases: 24,
@@ -145,6 +193,25 @@ proptest! {
     ) {
         let command: Vec<(f64, f64)> = u.iter().enumerate().map(|(i, &u)| (i as f64 * 0.08, u)).collect();
         let b = balance(axis(gravity_n, mass_kg, air, &command, 0.32));
+        prop_assert!(
+            b.residual_m3 < TOLERANCE * (b.throughput_m3 + b.max_void_m3),
+            "residual {:e} m³ of throughput {:e} m³, void {:e} m³",
+            b.residual_m3, b.throughput_m3, b.max_void_m3
+        );
+    }
+
+    /// The same with port reliefs (cracking 40–200 bar, so many runs open
+    /// them) and anti-cavitation check valves fitted.
+    #[test]
+    fn oil_volume_balance_closes_with_reliefs(
+        gravity_n in -80_000.0..80_000.0f64,
+        mass_kg in 100.0..3000.0f64,
+        air in prop_oneof![Just(0.0), 0.001..0.05f64],
+        cracking_pa in 4.0e6..2.0e7f64,
+        u in proptest::collection::vec(-1.0..1.0f64, 4),
+    ) {
+        let command: Vec<(f64, f64)> = u.iter().enumerate().map(|(i, &u)| (i as f64 * 0.08, u)).collect();
+        let b = balance(with_reliefs(axis(gravity_n, mass_kg, air, &command, 0.32), cracking_pa));
         prop_assert!(
             b.residual_m3 < TOLERANCE * (b.throughput_m3 + b.max_void_m3),
             "residual {:e} m³ of throughput {:e} m³, void {:e} m³",

@@ -244,7 +244,15 @@ fn events_and_alternative_forms_are_accepted() {
         {"t_s": 6.0, "kind": "supply_ripple", "amplitude_pa": 5e5, "frequency_hz": 3.0}
     ]);
     d["axis"]["cylinder"]["rated_pressure_pa"] = json!(2.5e7);
+    // Relief valves (issue #14) survive the export round trip.
+    d["axis"]["relief_valves"] = json!({
+        "supply": {"cracking_pressure_pa": 1.6e7, "override_pa": 1e6, "rated_flow_m3_s": 0.005},
+        "port_a": {"cracking_pressure_pa": 2.0e7, "override_pa": 2e6, "rated_flow_m3_s": 0.002,
+                   "characteristic": "quadratic"},
+        "anti_cavitation_b": {"cracking_pressure_pa": 3e4, "override_pa": 2e5, "rated_flow_m3_s": 0.002}
+    });
     let s = Scenario::from_value(d, &NoCatalog).unwrap_or_else(|e| panic!("{e}"));
+    assert!(s.plant.relief.port_a.is_some() && s.plant.relief.port_b.is_none());
     assert_eq!(s.facts.cylinder_rated_pressure_pa, Some(2.5e7));
     assert_round_trip(&s);
     assert!(

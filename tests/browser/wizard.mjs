@@ -169,6 +169,21 @@ async function run() {
   await page.waitForFunction(() => document.querySelector("#save-status").textContent.includes("Saved"), null, { timeout: 10000 });
   check("corrected input saves", true);
 
+  // ---- relief valves in the supply section (issue #14) ----
+  const relief = (f) => page.locator(`[data-path="axis.relief_valves.supply.${f}"]`);
+  await relief("cracking_pressure_pa").fill("10");
+  await relief("override_pa").fill("10");
+  await relief("rated_flow_m3_s").fill("100");
+  await page.click("#save-setup");
+  const reliefMsg = page.locator('[data-error-for="axis.relief_valves.supply.cracking_pressure_pa"]');
+  await reliefMsg.waitFor({ state: "visible", timeout: 10000 }).catch(() => {});
+  const reliefText = (await reliefMsg.innerText().catch(() => "")).trim();
+  check("a supply relief below the supply pressure is refused at its field", reliefText.includes("supply pressure"), reliefText || (await text("#setup-errors").catch(() => "")));
+  for (const f of ["cracking_pressure_pa", "override_pa", "rated_flow_m3_s"]) await relief(f).fill("");
+  await page.click("#save-setup");
+  await page.waitForFunction(() => document.querySelector("#save-status").textContent.includes("Saved"), null, { timeout: 10000 });
+  check("empty relief fields fit no relief", true);
+
   // ---- step 1 ----
   await next("step1");
   const derivedRows = await page.locator("#derived tbody tr").count();

@@ -924,6 +924,7 @@
       const v = raw === "" ? null : Number(raw);
       HT.setPath(s, inp.dataset.path, v == null || isNaN(v) ? raw : v * Number(inp.dataset.scale || 1));
     });
+    pruneReliefs(s);
     s.reference = { kind: "segments", start_m: program.start_m, segments: program.segments, repeat: program.repeat };
     // The run follows the program: no stale start or duration (issue #11).
     if (s.sim) { delete s.sim.duration_s; delete s.sim.initial_position_m; }
@@ -931,6 +932,14 @@
     s.events = other.concat(forceRows);
     if (!s.events.length) delete s.events;
     return s;
+  }
+
+  /** Relief valves whose fields were all left empty are not fitted (issue #14). */
+  function pruneReliefs(s) {
+    const r = s.axis.relief_valves;
+    if (!r || typeof r !== "object") return;
+    Object.keys(r).forEach((k) => { if (r[k] && typeof r[k] === "object" && !Object.keys(r[k]).length) delete r[k]; });
+    if (!Object.keys(r).length) delete s.axis.relief_valves;
   }
 
   async function saveSetup() {

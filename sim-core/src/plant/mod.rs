@@ -7,6 +7,7 @@ pub mod fluid;
 pub mod integrator;
 pub mod load;
 pub mod motion;
+pub mod relief;
 pub mod sensors;
 pub mod supply;
 pub mod validate;
@@ -20,11 +21,13 @@ use events::{Event, Schedule};
 use fluid::{BulkModulus, P_FLOOR_GAUGE_PA, chamber_rates, settle_void};
 use integrator::{RK4_STABLE_H_LAMBDA, rk4_step};
 use load::LoadTable;
+use relief::{ReliefFlows, ReliefSet};
 use valve::{DelayLine, FlowModel, SpoolModel};
 
-/// Number of states: x, v, P_A, P_B, y1, x_v, ẋ_v, P_S, ψ_s, ψ̇_s, and the
-/// void volumes of chambers A and B (cavitation, mass-conserving).
-pub const N: usize = 12;
+/// Number of states: x, v, P_A, P_B, y1, x_v, ẋ_v, P_S, ψ_s, ψ̇_s, the
+/// void volumes of chambers A and B (cavitation, mass-conserving), and the
+/// energy dissipated in relief and check valves.
+pub const N: usize = 13;
 const X: usize = 0;
 const V: usize = 1;
 const PA: usize = 2;
@@ -37,6 +40,7 @@ const PSI: usize = 8;
 const DPSI: usize = 9;
 const VOID_A: usize = 10;
 const VOID_B: usize = 11;
+const E_RELIEF: usize = 12;
 
 /// Pressures above this (gauge, Pa) can only come from a numerical blow-up.
 const P_SANE_MAX_PA: f64 = 1.0e10;
@@ -101,6 +105,9 @@ pub struct Plant {
     /// β_e at the cavitation floor (the compliance of a void crossing).
     beta_floor: f64,
     load: LoadTable,
+    relief: ReliefSet,
+    /// Highest pressure supply events may set a constant source to, Pa.
+    p_s_cap: f64,
     schedule: Schedule,
     p_t: f64,
     p_s_nominal: f64,
@@ -135,6 +142,8 @@ impl Plant {
             beta_floor: beta.at(P_FLOOR_GAUGE_PA),
             beta,
             load: LoadTable::new(&p.load, p.cylinder.stroke_m),
+            relief: ReliefSet::new(&p.relief),
+            p_s_cap: ReliefSet::new(&p.relief).supply_cap(p.supply.tank_pressure_pa()),
             schedule: Schedule::new(events),
             p_t: p.supply.tank_pressure_pa(),
             p_s_nominal: p.supply.nominal_pressure_pa(),
@@ -149,7 +158,8 @@ impl Plant {
     }
 
     fn initial_state(&self, init: Initial) -> [f64; N] {
-        let p_s = self.p_s_nominal;
+        // A supply relief below the pump's set pressure holds P_S at cracking.
+        let p_s = self.p_s_nominal.min(self.p_s_cap);
         let f_g = self.load.at(init.x_m).gravity_n;
         let (p_a, p_b) = self.initial_pressures(init, f_g, p_s);
         let mut s = [0.0; N];
@@ -214,6 +224,10 @@ impl Plant {
     /// chamber held at the cavitation floor, refilled before it pressurises.
     pub fn void_volumes_m3(&self) -> (f64, f64) {
         (self.state[VOID_A], self.state[VOID_B])
+    }
+    /// Energy dissipated in the relief and check valves since the start, J.
+    pub fn relief_energy_j(&self) -> f64 {
+        self.state[E_RELIEF]
     }
     /// Chamber volumes V_A(x), V_B(x) now, m³.
     pub fn chamber_volumes_m3(&self) -> (f64, f64) {
@@ -283,7 +297,10 @@ impl Plant {
         } else if self.schedule.supply_is_constant() {
             self.p_s_nominal
         } else {
-            self.schedule.supply_at(t, self.p_s_nominal)
+            // A supply relief caps what an event may set (SPEC §3.6 events).
+            self.schedule
+                .supply_at(t, self.p_s_nominal)
+                .min(self.p_s_cap)
         }
     }
 
@@ -295,8 +312,10 @@ impl Plant {
         let p_s = self.supply_pressure(t, s);
         let q = self.flow.flows(s[XV], p_a, p_b, p_s, self.p_t);
         let c = &self.cyl;
-        let (qa_net, qb_net) = self.net_of_port_flows(s, q);
+        let r = self.relief_flows(p_a, p_b, p_s);
+        let (qa_net, qb_net) = self.net_of_port_flows(s, q, &r);
         let mut d = [0.0; N];
+        d[E_RELIEF] = r.power_w;
         (d[PA], d[VOID_A]) =
             chamber_rates(self.beta.at(p_a), c.volume_a_m3(x), qa_net, p_a, s[VOID_A]);
         (d[PB], d[VOID_B]) =
@@ -319,7 +338,7 @@ impl Plant {
         d[XV] = dxv;
         d[WV] = dw;
         if let Some(pump) = &self.pump {
-            let q_v = FlowModel::supply_flow(s[XV], q);
+            let q_v = FlowModel::supply_flow(s[XV], q) + r.supply_out;
             let p_set = self.schedule.supply_at(t, self.p_s_nominal);
             let [dp, dpsi, ddpsi] = supply::pump_derivatives(
                 pump,
@@ -335,22 +354,35 @@ impl Plant {
         d
     }
 
-    /// Net flows into the chambers for the port flows `q` at state `s`.
+    /// Flows of the relief and check valves (zero when none is fitted).
     #[inline]
-    fn net_of_port_flows(&self, s: &[f64; N], q: valve::PortFlows) -> (f64, f64) {
+    fn relief_flows(&self, p_a: f64, p_b: f64, p_s: f64) -> ReliefFlows {
+        if self.relief.any() {
+            self.relief
+                .flows(p_a, p_b, p_s, self.p_t, self.pump.is_some())
+        } else {
+            ReliefFlows::default()
+        }
+    }
+
+    /// Net flows into the chambers for the port flows `q` and relief flows
+    /// `r` at state `s`.
+    #[inline]
+    fn net_of_port_flows(&self, s: &[f64; N], q: valve::PortFlows, r: &ReliefFlows) -> (f64, f64) {
         let (v, p_a, p_b) = (s[V], s[PA], s[PB]);
         let c = &self.cyl;
         let leak_ab = self.leak.cross_port_m3_s_pa * (p_a - p_b);
         (
-            q.q_a - c.area_a_m2 * v - leak_ab - self.leak.external_a_m3_s_pa * p_a,
-            -q.q_b + c.area_b_m2 * v + leak_ab - self.leak.external_b_m3_s_pa * p_b,
+            q.q_a - c.area_a_m2 * v - leak_ab - self.leak.external_a_m3_s_pa * p_a + r.into_a,
+            -q.q_b + c.area_b_m2 * v + leak_ab - self.leak.external_b_m3_s_pa * p_b + r.into_b,
         )
     }
 
     fn net_flows(&self, t: f64, s: &[f64; N]) -> (f64, f64) {
         let p_s = self.supply_pressure(t, s);
         let q = self.flow.flows(s[XV], s[PA], s[PB], p_s, self.p_t);
-        self.net_of_port_flows(s, q)
+        let r = self.relief_flows(s[PA], s[PB], p_s);
+        self.net_of_port_flows(s, q, &r)
     }
 
     /// Keep the state inside its physical set after a step.
@@ -476,8 +508,9 @@ impl Plant {
         let (ba, bb) = (self.beta.at(s[PA]), self.beta.at(s[PB]));
         let (va, vb) = (c.volume_a_m3(s[X]), c.volume_b_m3(s[X]));
         let lk = &self.leak;
-        let lam_a = ba / va * (sa + lk.cross_port_m3_s_pa + lk.external_a_m3_s_pa);
-        let lam_b = bb / vb * (sb + lk.cross_port_m3_s_pa + lk.external_b_m3_s_pa);
+        let (ra, rb) = self.relief.chamber_slopes(s[PA], s[PB], self.p_t);
+        let lam_a = ba / va * (sa + lk.cross_port_m3_s_pa + lk.external_a_m3_s_pa + ra);
+        let lam_b = bb / vb * (sb + lk.cross_port_m3_s_pa + lk.external_b_m3_s_pa + rb);
         let ld = self.load.at(s[X]);
         let k_h = ba * c.area_a_m2 * c.area_a_m2 / va + bb * c.area_b_m2 * c.area_b_m2 / vb;
         let lam_mech = (k_h / ld.mass_kg).sqrt();
@@ -490,7 +523,8 @@ impl Plant {
         };
         let lam_pump = self.pump.map_or(0.0, |p| {
             let w = p.swivel_omega_rad_s * (2.0 * p.swivel_zeta + 1.0);
-            w.max(supply::BETA_PS_PA / p.volume_m3 * (p.leakage_m3_s_pa + sa.max(sb)))
+            let relief = self.relief.supply_slope(p_s, self.p_t);
+            w.max(supply::BETA_PS_PA / p.volume_m3 * (p.leakage_m3_s_pa + sa.max(sb) + relief))
         });
         let terms = [
             (self.spool.stiffness(), "the spool dynamics"),

@@ -9,7 +9,8 @@ use super::raw::*;
 use super::{SCHEMA, Scenario, SimSettings};
 use crate::params::{
     CylinderParams, FluidParams, FrictionParams, LeakageParams, LoadParams, PlantParams,
-    SensorParams, SupplyParams, ValveDynamics, ValveOrder, ValveParams,
+    ReliefCharacteristic, ReliefParams, ReliefValveParams, SensorParams, SupplyParams,
+    ValveDynamics, ValveOrder, ValveParams,
 };
 use crate::plant::events::Event;
 use crate::reference::{PRESETS, ReferenceProgram, Segment};
@@ -50,7 +51,33 @@ pub fn raw_axis(p: &PlantParams, cylinder_rated_pressure_pa: Option<f64>) -> Raw
         leakage: raw_leakage(&p.leakage),
         supply: raw_supply(&p.supply),
         sensors: raw_sensors(&p.sensors),
+        relief_valves: raw_relief(&p.relief),
     }
+}
+
+/// `axis.relief_valves`, absent when none is fitted (issue #14).
+fn raw_relief(r: &ReliefParams) -> Option<RawReliefValves> {
+    let one = |v: &Option<ReliefValveParams>| {
+        v.map(|v| RawReliefValve {
+            cracking_pressure_pa: v.cracking_pa,
+            override_pa: v.override_pa,
+            rated_flow_m3_s: v.rated_flow_m3_s,
+            characteristic: Some(
+                match v.characteristic {
+                    ReliefCharacteristic::Linear => "linear",
+                    ReliefCharacteristic::Quadratic => "quadratic",
+                }
+                .to_string(),
+            ),
+        })
+    };
+    r.any().then(|| RawReliefValves {
+        supply: one(&r.supply),
+        port_a: one(&r.port_a),
+        port_b: one(&r.port_b),
+        anti_cavitation_a: one(&r.anti_cavitation_a),
+        anti_cavitation_b: one(&r.anti_cavitation_b),
+    })
 }
 
 fn raw_valve(v: &ValveParams) -> RawValve {

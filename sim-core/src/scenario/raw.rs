@@ -38,6 +38,45 @@ pub struct RawAxis {
     pub supply: RawSupply,
     #[serde(default)]
     pub sensors: RawSensors,
+    /// Relief and anti-cavitation valves (issue #14); absent = none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relief_valves: Option<RawReliefValves>,
+}
+
+/// `axis.relief_valves`: each valve optional (absent = not fitted).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct RawReliefValves {
+    /// Supply relief P → T, cracking at P_S − P_T above `cracking_pressure_pa`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub supply: Option<RawReliefValve>,
+    /// Cylinder-port relief A → T.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub port_a: Option<RawReliefValve>,
+    /// Cylinder-port relief B → T.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub port_b: Option<RawReliefValve>,
+    /// Anti-cavitation check valve T → A (opens at P_T − P_A > cracking).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub anti_cavitation_a: Option<RawReliefValve>,
+    /// Anti-cavitation check valve T → B.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub anti_cavitation_b: Option<RawReliefValve>,
+}
+
+/// One relief or check valve: opens above `cracking_pressure_pa` (pressure
+/// difference across it) and passes `rated_flow_m3_s` at cracking + `override_pa`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct RawReliefValve {
+    pub cracking_pressure_pa: f64,
+    pub override_pa: f64,
+    pub rated_flow_m3_s: f64,
+    /// "linear" (default) or "quadratic" flow above cracking.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub characteristic: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]

@@ -56,5 +56,6 @@ pub fn axis2_like(mass_kg: f64, gravity_force_n: f64) -> PlantParams {
             tank_pressure_pa: 0.0,
         },
         sensors: SensorParams::default(),
+        relief: Default::default(),
     }
 }
