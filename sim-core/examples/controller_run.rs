@@ -68,8 +68,15 @@ fn main() {
     match run(&scenario, &opts) {
         Ok(r) => {
             let m = &r.metrics;
+            // Frequency of the largest flagged dwell oscillation, Hz.
+            let lc_hz = m
+                .dwells
+                .iter()
+                .filter(|d| d.limit_cycle)
+                .max_by(|a, b| a.error_p2p_m.total_cmp(&b.error_p2p_m))
+                .map_or(0.0, |d| d.oscillation_hz);
             println!(
-                "rms {:.4} mm  max {:.4} mm  ss {:.4} mm  LC {} (p2p {:.3} mm)  settle {:?}  rms_u {:.3}  chatter {:.1}/s",
+                "rms {:.4} mm  max {:.4} mm  ss {:.4} mm  LC {} (p2p {:.3} mm, {lc_hz:.1} Hz)  settle {:?}  rms_u {:.3}  chatter {:.1}/s",
                 m.rms_error_m * 1e3,
                 m.max_error_m * 1e3,
                 m.steady_state_error_m * 1e3,

@@ -234,3 +234,56 @@ fn tc3_friction_stick_slip_needs_a_long_dwell_and_hits_the_sta_and_small_delta()
     // against the valve delay.
     assert!(mp.0 < 0.25 * sta.0, "M-P {mp:?} vs STA {sta:?}");
 }
+
+/// docs/figure-9-1.md (issue #14): the plain STA's dwell limit cycle on TC1
+/// is not the valve's delay or slew limit at work — it survives an ideal
+/// valve (second order at 2000 rad/s, no delay, no slew limit) and is
+/// larger without the delay. The cause is the STA's unbounded gain at
+/// e = 0 against the drive's lightly damped hydraulic mode.
+#[test]
+fn sta_limit_cycle_survives_an_ideal_valve_and_grows_without_the_delay() {
+    use sim_core::scenario::{NoCatalog, Scenario};
+    use sim_core::sim::{RunOptions, run};
+    let sta = tuning(TestCase::Tc1, "STA").config;
+    let p2p = |dynamics: Option<serde_json::Value>| {
+        let mut doc = sim_core::control::seed_tables::seed_document(TestCase::Tc1, &sta).unwrap();
+        if let Some(d) = dynamics {
+            doc["axis"]["valve"]["dynamics"] = d;
+        }
+        let s = Scenario::from_value(doc, &NoCatalog).unwrap();
+        let opts = RunOptions {
+            trace_every: 1,
+            max_samples: 0,
+        };
+        let m = run(&s, &opts).unwrap().metrics;
+        assert!(m.limit_cycle_detected, "{m:?}");
+        m.limit_cycle_p2p_m
+    };
+    let nominal = p2p(None);
+    let mut no_delay = sim_core::control::seed_tables::seed_document(TestCase::Tc1, &sta).unwrap()
+        ["axis"]["valve"]["dynamics"]
+        .clone();
+    no_delay["delay_s"] = serde_json::json!(0.0);
+    let without_delay = p2p(Some(no_delay));
+    let ideal = p2p(Some(serde_json::json!({
+        "omega1_rad_s": 2000.0, "zeta": 0.7, "slew_per_s": 1000.0, "delay_s": 0.0,
+        "order": "second_order"
+    })));
+    eprintln!(
+        "TC1 STA dwell p2p: nominal {nominal:e}, no delay {without_delay:e}, ideal {ideal:e} m"
+    );
+    assert!(
+        without_delay > 1.5 * nominal,
+        "{without_delay} vs {nominal}"
+    );
+    assert!(ideal > 1.5 * nominal, "{ideal} vs {nominal}");
+}
+
+/// docs/figure-9-1.md (issue #14): STA-B's boundary layer removes the
+/// axis-2 dwell cycle but not TC3's long-dwell friction stick-slip cycle.
+#[test]
+fn sta_b_does_not_remove_the_tc3_stick_slip_cycle() {
+    let sta_b = tc3_long_dwell(&tuning(TestCase::Tc3, "STA-B").config);
+    eprintln!("TC3 long dwell STA-B p2p/crossings: {sta_b:?}");
+    assert!(sta_b.0 > 2.0e-4 && sta_b.1 >= 10, "STA-B {sta_b:?}");
+}
