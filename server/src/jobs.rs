@@ -148,8 +148,8 @@ impl JobRegistry {
         self.cancel_where(|j| j.session_id.as_deref() == Some(session_id));
     }
 
-    /// Cancel every running job (the server shuts down: runs in flight
-    /// finish, no new one starts, so shutdown does not wait for a long check).
+    /// Cancel every running job (the server shuts down: no new run starts
+    /// and tuning runs in flight stop, so shutdown does not wait for a long check).
     pub fn cancel_all(&self) {
         self.cancel_where(|_| true);
     }

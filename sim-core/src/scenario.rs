@@ -197,6 +197,11 @@ fn build_plant(a: &RawAxis, resolver: &dyn ValveResolver) -> Result<PlantParams,
     Ok(plant)
 }
 
+/// Smallest rated flow accepted, m³/s (0.06 l/min; issue #17 item 11: a
+/// valve rated at essentially zero flow was accepted and "controlled" an
+/// axis that cannot move). The catalogue's smallest valve is rated 5 l/min.
+pub const MIN_RATED_FLOW_M3_S: f64 = 1e-6;
+
 fn build_valve(v: &RawValve, resolver: &dyn ValveResolver) -> Result<ValveParams, ScenarioError> {
     let p = "axis.valve";
     if let Some(id) = &v.catalog_id {
@@ -224,7 +229,7 @@ fn build_valve(v: &RawValve, resolver: &dyn ValveResolver) -> Result<ValveParams
     }
     let why = "for an inline valve (or give catalog_id)";
     let q = require(&format!("{p}.rated_flow_m3_s"), v.rated_flow_m3_s, why)?;
-    in_left_open(&format!("{p}.rated_flow_m3_s"), q, 0.0, 0.5)?;
+    in_range(&format!("{p}.rated_flow_m3_s"), q, MIN_RATED_FLOW_M3_S, 0.5)?;
     let dp = require(
         &format!("{p}.rated_dp_per_edge_pa"),
         v.rated_dp_per_edge_pa,

@@ -54,3 +54,22 @@ fn a_check_that_never_fires_gives_the_plain_run() {
     assert_eq!(a.trace, b.trace);
     assert_eq!(asked.get(), sc.sim.steps().div_ceil(CANCEL_CHECK_EVERY));
 }
+
+/// Issue #17: a tuning job's cancel reaches the run in flight, not only the
+/// runs not yet started: a `ScenarioEval` made `cancelled_by` a cancelled
+/// progress stops its run of 6·10⁷ control periods at the first check.
+#[test]
+fn a_cancelled_job_stops_the_scenario_eval_run_in_flight() {
+    let mut doc = sim_core::presets::scenario_document("axis2_tc1").unwrap();
+    doc["sim"]["control_period_s"] = serde_json::json!(1e-5);
+    doc["sim"]["duration_s"] = serde_json::json!(600.0);
+    let sc = sim_core::Scenario::from_value(doc, &sim_core::NoCatalog).unwrap();
+    let progress = sim_core::tuning::Progress::new();
+    progress.cancel();
+    let ev = sim_core::tuning::ScenarioEval::new(&sc).cancelled_by(&progress);
+    let r = ev.run_nominal(&sc.controller);
+    assert!(
+        matches!(r, Err(sim_core::SimError::Cancelled { .. })),
+        "{r:?}"
+    );
+}

@@ -34,6 +34,18 @@ fn unknown_fields_are_rejected_with_their_path() {
     assert!(e.message.contains("extra"), "{e}");
 }
 
+/// Issue #17 item 11: a valve rated at essentially zero flow was accepted.
+#[test]
+fn a_valve_with_essentially_no_flow_is_rejected() {
+    for q in [1e-12, 9.9e-7] {
+        let e = edited(|d| d["axis"]["valve"]["rated_flow_m3_s"] = json!(q));
+        assert_eq!(e.field, "axis.valve.rated_flow_m3_s", "{q}: {e}");
+    }
+    let mut d = base();
+    d["axis"]["valve"]["rated_flow_m3_s"] = json!(sim_core::scenario::MIN_RATED_FLOW_M3_S);
+    Scenario::from_value(d, &NoCatalog).expect("the floor itself is accepted");
+}
+
 #[test]
 fn wrong_types_name_the_field() {
     let e = edited(|d| d["axis"]["cylinder"]["stroke_m"] = json!("0.5"));

@@ -47,9 +47,12 @@ fn non_empty(field: &str, s: &str) -> Result<(), CatalogError> {
 }
 
 fn validate_numbers(e: &ValveEntry) -> Result<(), CatalogError> {
-    check_positive(
+    // The floor is sim-core's MIN_RATED_FLOW_M3_S (1e-6 m³/s): a valve
+    // rated at essentially zero flow was accepted (issue #17 item 11).
+    check_range(
         "rated_flow_l_min.value",
         e.rated_flow_l_min.value,
+        0.06,
         20_000.0,
         "l/min",
     )?;

@@ -28,6 +28,18 @@ fn curve_at(points: &[(f64, f64)], u: f64) -> f64 {
     f64::NAN
 }
 
+/// Issue #17 item 11: a user valve rated at essentially zero flow was accepted.
+#[test]
+fn a_valve_with_essentially_no_flow_is_rejected() {
+    let cat = Catalog::load_builtin().unwrap();
+    let mut e = cat.valves().next().unwrap().entry.clone();
+    e.rated_flow_l_min.value = 1e-9;
+    let err = valve_catalog::validate::validate_entry(&e, &cat.known_sources()).unwrap_err();
+    assert_eq!(err.field, "rated_flow_l_min.value", "{err}");
+    e.rated_flow_l_min.value = 0.06;
+    valve_catalog::validate::validate_entry(&e, &cat.known_sources()).expect("the floor itself");
+}
+
 #[test]
 fn builtin_data_loads_and_every_entry_validates() {
     let cat = Catalog::load_builtin().expect("built-in data must validate");

@@ -499,6 +499,31 @@ async fn shutdown_cancels_a_running_batch_run() {
     .await;
 }
 
+/// A cancelled tuning job of long runs frees its slot and reports
+/// `cancelled` (end to end; that the run in flight stops is tested in
+/// sim-core's `run_cancel.rs`, since no request can see a run in flight).
+#[tokio::test]
+async fn a_cancelled_tuning_job_frees_its_slot_and_says_cancelled() {
+    let (s, _shutdown) = uncapped_state();
+    let free = s.batch.available_permits();
+    let body = json!({"job": "robustness", "scenario": expensive_scenario()});
+    let (st, job) = call(&s, post("/api/v1/tuning/jobs", &body)).await;
+    assert_eq!(st, StatusCode::ACCEPTED, "{job}");
+    let uri = format!("/api/v1/tuning/jobs/{}", job["id"].as_str().unwrap());
+    eventually("the job holds its slot", || {
+        s.batch.available_permits() < free
+    })
+    .await;
+    let (st, _) = call(&s, Request::delete(&uri).body(Body::empty()).unwrap()).await;
+    assert_eq!(st, StatusCode::OK);
+    eventually("the cancelled job freed its slot", || {
+        s.batch.available_permits() == free
+    })
+    .await;
+    let (_, status) = call(&s, Request::get(&uri).body(Body::empty()).unwrap()).await;
+    assert_eq!(status["state"], "cancelled", "{status}");
+}
+
 #[tokio::test]
 async fn the_session_list_is_paged() {
     let s = state();

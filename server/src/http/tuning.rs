@@ -5,7 +5,8 @@
 //! `POST /api/v1/tuning/jobs` starts a job (202 with its id),
 //! `GET /api/v1/tuning/jobs/{id}` reports `{state, progress, result|error}`,
 //! `DELETE /api/v1/tuning/jobs/{id}` cancels a running job (no new run
-//! starts; runs in flight finish) or forgets a finished one. Each job holds
+//! starts and the runs in flight stop within 1024 control periods) or
+//! forgets a finished one. Each job holds
 //! one batch slot (`--max-batch`) while it runs; its grid points run in
 //! parallel on all cores (rayon).
 //!
@@ -247,7 +248,13 @@ fn start(
         let worker = job.clone();
         let ran = tokio::task::spawn_blocking(move || {
             let _permit = permit;
-            execute(req, &scenario, &worker.progress)
+            let out = execute(req, &scenario, &worker.progress);
+            // A cancel stops the runs in flight too (`ScenarioEval::cancelled_by`):
+            // whatever they returned is no result.
+            if worker.progress.is_cancelled() {
+                return Err("cancelled".into());
+            }
+            out
         })
         .await;
         let mut out = ran.unwrap_or_else(|_| Err("the tuning job panicked".into()));
@@ -379,7 +386,9 @@ fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<
         JobRequest::Robustness {
             options, benchmark, ..
         } => {
-            let ev = ScenarioEval::new(scenario).with_learning_passes(options.learning_passes);
+            let ev = ScenarioEval::new(scenario)
+                .with_learning_passes(options.learning_passes)
+                .cancelled_by(progress);
             let mut list = vec![(
                 scenario.controller.kind().to_string(),
                 scenario.controller.clone(),
@@ -423,7 +432,7 @@ struct SweepJob {
 }
 
 fn run_sweep(scenario: &Scenario, job: SweepJob, progress: &Progress) -> Result<Value, String> {
-    let ev = ScenarioEval::new(scenario);
+    let ev = ScenarioEval::new(scenario).cancelled_by(progress);
     let plants = job.plants.plants(&scenario.plant);
     let on_plants = |p: &sim_core::PlantParams, c: &ControllerConfig| ev.run(p, c);
     let eval = |c: &ControllerConfig| worst_over(&plants, c, &on_plants);

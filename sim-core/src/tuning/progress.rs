@@ -54,7 +54,8 @@ impl Progress {
         self.inner.done.fetch_add(n, Ordering::Relaxed);
     }
 
-    /// Ask the job to stop; runs already started finish, no new ones start.
+    /// Ask the job to stop: no new run starts; runs of a `ScenarioEval`
+    /// made `cancelled_by` this progress stop too.
     pub fn cancel(&self) {
         self.inner.cancelled.store(true, Ordering::Relaxed);
     }

@@ -1,5 +1,5 @@
 //! The tuning assist on a real scenario: each evaluation simulates the
-//! scenario's program (`sim::run_with_drive`) with the given controller on
+//! scenario's program (`sim::run_with_cancel`) with the given controller on
 //! the given true plant, while the compensator keeps the nominal data-sheet
 //! drive model — so a perturbed K_vA is a genuine K̂_vA error.
 
@@ -14,7 +14,7 @@ use crate::error::SimError;
 use crate::metrics::Metrics;
 use crate::params::PlantParams;
 use crate::scenario::Scenario;
-use crate::sim::{RunOptions, run_with_drive};
+use crate::sim::{RunOptions, run_with_cancel};
 
 impl From<&Metrics> for PointMetrics {
     fn from(m: &Metrics) -> Self {
@@ -36,6 +36,8 @@ pub struct ScenarioEval {
     drive: DriveModel,
     /// Passes of the program run before the judged run (issue #15).
     learning_passes: u32,
+    /// Stops a run in flight once this job is cancelled (issue #17).
+    cancel: Option<Progress>,
 }
 
 /// Sweeps need metrics only: no trace is kept.
@@ -51,6 +53,7 @@ impl ScenarioEval {
             drive: DriveModel::from_plant(&scenario.plant),
             scenario: scenario.clone(),
             learning_passes: 0,
+            cancel: None,
         }
     }
 
@@ -60,6 +63,13 @@ impl ScenarioEval {
     /// Every controller gets the same passes (integrators carry over too).
     pub fn with_learning_passes(mut self, passes: u32) -> Self {
         self.learning_passes = passes;
+        self
+    }
+
+    /// Runs stop within 1024 control periods of `progress` being cancelled
+    /// (`SimError::Cancelled`), not only between runs.
+    pub fn cancelled_by(mut self, progress: &Progress) -> Self {
+        self.cancel = Some(progress.clone());
         self
     }
 
@@ -80,15 +90,16 @@ impl ScenarioEval {
         let mut s = self.scenario.clone();
         s.plant = plant.clone();
         s.controller = controller.clone();
+        let cancelled = || self.cancel.as_ref().is_some_and(Progress::is_cancelled);
         let n = self.learning_passes;
         if n == 0 {
-            return run_with_drive(&s, self.drive.clone(), &NO_TRACE)
+            return run_with_cancel(&s, self.drive.clone(), &NO_TRACE, &cancelled)
                 .map(|r| PointMetrics::from(&r.metrics));
         }
         // The learning passes come first; the judged run is what follows.
         s.reference.repeat += n;
         s.sim.duration_s += f64::from(n) * s.reference.pass_s();
-        let r = run_with_drive(&s, self.drive.clone(), &NO_TRACE)?;
+        let r = run_with_cancel(&s, self.drive.clone(), &NO_TRACE, &cancelled)?;
         let judged: Vec<PointMetrics> = r
             .cycles
             .iter()
@@ -139,7 +150,7 @@ pub fn commission_scenario(
     opts: &CommissionOptions,
     progress: &Progress,
 ) -> Result<CommissioningReport, SweepError> {
-    let ev = ScenarioEval::new(scenario);
+    let ev = ScenarioEval::new(scenario).cancelled_by(progress);
     let mut opts = *opts;
     opts.window_floor_m = opts
         .window_floor_m

@@ -211,6 +211,8 @@ where
             Some(SweepPoint { value, outcome })
         })
         .collect();
+    // A run stopped half-way by the cancel is no outcome of its point.
+    progress.check()?;
     let points: Option<Vec<SweepPoint>> = points.into_iter().collect();
     Ok(SweepResult {
         step,
