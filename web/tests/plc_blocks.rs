@@ -485,6 +485,7 @@ fn msta_lreal_covers_every_branch_on_synthetic_loops() {
             integral_window_m: 5e-4,
             error_unit_m: 1e-3,
             control_period_s: DT,
+            adaptation: None,
         },
     );
     assert!(c.iter().all(|n| *n > 0), "a branch was never taken: {c:?}");
@@ -497,6 +498,7 @@ fn msta_lreal_covers_every_branch_on_synthetic_loops() {
             integral_window_m: 2e-4,
             error_unit_m: 1e-3,
             control_period_s: DT,
+            adaptation: None,
         },
     );
     assert!(c[2] > 0 && c[3] > 0, "{c:?}");
@@ -988,4 +990,191 @@ fn excitation_block_compiles_with_matiec_and_plays_the_program() {
     let out = driver.run(&rows);
     assert_eq!((out[499][2], out[500][2], out[999][2]), (0.0, 1.0, 1.0));
     assert!(out[501..].iter().all(|o| o[0] == 0.0));
+}
+
+// ---------- the adaptive M-STA (issue #15) ----------
+
+/// `FB_HYDROTUNE_MSTA` with gain adaptation: the plain block's outputs,
+/// then ρ̂ per direction and the adaptation's gate.
+fn adaptive_spec() -> BlockSpec {
+    let mut s = msta_spec();
+    s.outputs.extend([
+        ("RHO_EXTEND", plc::Io::Float),
+        ("RHO_RETRACT", plc::Io::Float),
+        ("AD_STATE", plc::Io::Dint),
+    ]);
+    s
+}
+
+fn adaptive(gamma_bar: f64, delta: f64, window_m: f64) -> Value {
+    let mut c = msta(gamma_bar, delta, window_m);
+    c["adaptation"] = json!({});
+    c
+}
+
+/// Two passes of the program on a true K_vA = `factor` × the data sheet's,
+/// the compensator keeping the data sheet (so ρ̂ has something to learn).
+fn record_off_sheet(s: &Scenario, factor: f64) -> RunResult {
+    let drive = CoreDrive::from_plant(&s.plant);
+    let mut t = s.clone();
+    t.plant.valve.k_va *= factor;
+    t.reference.repeat = 2;
+    t.sim.duration_s = 2.0 * t.reference.pass_s();
+    let r = sim_core::sim::run_with_drive(&t, drive, &RunOptions::default()).expect("runs");
+    assert!(!r.trace_truncated && r.trace.len() == t.sim.steps());
+    r
+}
+
+/// sim-core's adaptive controller replayed on the trace's measurements from
+/// sample `from` on (a fresh instance there): u and ρ̂ [extend, retract].
+fn replay(s: &Scenario, run: &RunResult, from: usize) -> Vec<(f64, [f64; 2])> {
+    let drive = CoreDrive::from_plant(&s.plant);
+    let mut c = s.controller.build(&drive).expect("builds");
+    let q = s.plant.sensors.position_resolution_m;
+    let dt = s.sim.control_period_s;
+    run.trace[from..]
+        .iter()
+        .map(|x| {
+            let u = c.update(&measurement(x, q), &reference(x), dt);
+            (u, c.gain_correction().expect("adaptive"))
+        })
+        .collect()
+}
+
+fn adaptive_cases() -> Vec<(&'static str, Scenario, f64)> {
+    vec![
+        (
+            "axis 2 TC1, K_vA -15 %",
+            scenario("axis2_tc1", Some(adaptive(6.35, 4.6, 2.45e-4))),
+            0.85,
+        ),
+        (
+            "axis 3 TC3, K_vA +15 %",
+            scenario("axis3_tc3", Some(adaptive(32.0, 14.1, 1.5e-4))),
+            1.15,
+        ),
+    ]
+}
+
+#[test]
+fn adaptive_msta_lreal_is_bit_identical_to_sim_core_and_learns_the_gain() {
+    let Some(m) = Matiec::find() else { return };
+    let (mut samples, mut worst_all) = (0, 0.0f64);
+    for (label, s, factor) in adaptive_cases() {
+        let run = record_off_sheet(&s, factor);
+        let sheet = sheet_of(&s, &run, None);
+        let text = sheet::to_structured_text(&sheet);
+        assert!(text.contains("FUNCTION_BLOCK FB_HYDROTUNE_LP4"));
+        let q = s.plant.sensors.position_resolution_m;
+        let out = build(&m, &text, &adaptive_spec(), LREAL).run(&trace_rows(&run, q, msta_row));
+        let expected = replay(&s, &run, 0);
+        let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+        let (worst_u, at_u) = worst_difference(&column(&out, 0), &recorded);
+        let rho = |k: usize| expected.iter().map(|e| e.1[k]).collect::<Vec<_>>();
+        let (worst_up, at_up) = worst_difference(&column(&out, 5), &rho(0));
+        let (worst_down, at_down) = worst_difference(&column(&out, 6), &rho(1));
+        let last = out.last().expect("rows");
+        let mut gates = [0usize; 5];
+        for r in &out {
+            gates[r[7] as usize] += 1;
+        }
+        println!(
+            "adaptive M-STA LREAL {label}: {} samples, worst |du| = {worst_u:e} (sample {at_u}), \
+             worst |d rho| = {worst_up:e} / {worst_down:e}; final rho {:.4} / {:.4}; \
+             gates adapting hold-off closed low-excitation accelerating = {gates:?}",
+            out.len(),
+            last[5],
+            last[6]
+        );
+        assert!(worst_u == 0.0, "{label}: |du| {worst_u:e} at {at_u}");
+        assert!(worst_up == 0.0, "{label}: rho extend at {at_up}");
+        assert!(worst_down == 0.0, "{label}: rho retract at {at_down}");
+        for r in [last[5], last[6]] {
+            assert!((r - factor).abs() < 0.05 * factor, "{label}: rho {r}");
+        }
+        assert!(
+            gates[0] > 0 && gates[1] > 0 && gates[2] > 0 && gates[3] + gates[4] > 0,
+            "{label}: a gate never acted: {gates:?}"
+        );
+        samples += out.len();
+        worst_all = worst_all.max(worst_u);
+    }
+    println!("adaptive M-STA LREAL total: {samples} samples, worst |du| = {worst_all:e}");
+}
+
+#[test]
+fn adaptive_msta_reset_returns_to_the_data_sheet_like_a_fresh_controller() {
+    let Some(m) = Matiec::find() else { return };
+    let (_, s, factor) = adaptive_cases().swap_remove(0);
+    let run = record_off_sheet(&s, factor);
+    let sheet = sheet_of(&s, &run, None);
+    let q = s.plant.sensors.position_resolution_m;
+    // Reset in the second pass, after ρ̂ has learned the gain.
+    let k = run.trace.len() * 3 / 4;
+    let mut rows = trace_rows(&run, q, msta_row);
+    rows[k][7] = 1.0;
+    let out = build(
+        &m,
+        &sheet::to_structured_text(&sheet),
+        &adaptive_spec(),
+        LREAL,
+    )
+    .run(&rows);
+    let mut expected: Vec<f64> = run.trace[..k].iter().map(|x| x.u).collect();
+    let fresh = replay(&s, &run, k);
+    expected.extend(fresh.iter().map(|e| e.0));
+    let (worst, at) = worst_difference(&column(&out, 0), &expected);
+    println!(
+        "adaptive M-STA RESET at sample {k}: rho {:.4} before, {:.4} after; worst |du| = {worst:e}",
+        out[k - 1][5],
+        out[k][5]
+    );
+    assert!(worst == 0.0, "worst |du| = {worst:e} at {at}");
+    assert!((out[k - 1][5] - factor).abs() < 0.05 && out[k][5] == 1.0);
+}
+
+#[test]
+fn a_changed_adaptation_constant_fails_the_comparison() {
+    let Some(m) = Matiec::find() else { return };
+    let (_, s, factor) = adaptive_cases().swap_remove(0);
+    let run = record_off_sheet(&s, factor);
+    let text = sheet::to_structured_text(&sheet_of(&s, &run, None));
+    let from = "AD_T_A : LREAL := 1.0;";
+    assert!(text.contains(from), "the time constant is declared");
+    let broken = text.replace(from, "AD_T_A : LREAL := 1.001;");
+    let q = s.plant.sensors.position_resolution_m;
+    let out = build(&m, &broken, &adaptive_spec(), LREAL).run(&trace_rows(&run, q, msta_row));
+    let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+    let (worst, _) = worst_difference(&column(&out, 0), &recorded);
+    println!("adaptation time constant changed by 1e-3 (relative): worst |du| = {worst:e}");
+    assert!(worst > 1e-9, "the comparison did not notice: {worst:e}");
+}
+
+#[test]
+fn adaptive_plcopen_validates_and_its_bodies_match_sim_core() {
+    let Some(m) = Matiec::find() else { return };
+    let Some(xsd) = plcopen_schema() else { return };
+    let (_, s, factor) = adaptive_cases().swap_remove(1);
+    let run = record_off_sheet(&s, factor);
+    let sheet = sheet_of(&s, &run, None);
+    let xml = sheet::to_plcopen_xml(&sheet, LREAL);
+    xmllint(&xsd, &xml).unwrap_or_else(|e| panic!("{e}"));
+    assert!(xml.contains("<derived name=\"FB_HYDROTUNE_LP4\"/>"));
+    assert_eq!(xml.matches("pouType=\"functionBlock\"").count(), 3);
+    let st = plc::st_from_plcopen(&xml).expect("parses");
+    let q = s.plant.sensors.position_resolution_m;
+    let out = build(&m, &st, &adaptive_spec(), LREAL).run(&trace_rows(&run, q, msta_row));
+    let recorded: Vec<f64> = run.trace.iter().map(|x| x.u).collect();
+    let (worst, at) = worst_difference(&column(&out, 0), &recorded);
+    println!(
+        "adaptive PLCopen LREAL: {} samples, worst |du| = {worst:e}",
+        out.len()
+    );
+    assert!(worst == 0.0, "worst |du| = {worst:e} at {at}");
+    // REAL is refused rather than exported untested.
+    let e = sheet
+        .export_error(sheet::Format::Plcopen, REAL)
+        .expect("REAL with adaptation is refused");
+    assert_eq!(e.field, "precision");
+    assert!(sheet.export_error(sheet::Format::Json, REAL).is_none());
 }

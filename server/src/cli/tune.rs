@@ -133,7 +133,11 @@ pub fn run(args: TuneArgs) -> Result<(), CliError> {
         bench.as_ref().map(|b| b.source.as_str()),
         args.axis_name,
     )?;
-    super::print_stdout(&(sheet.render_with(format, ExportOptions { precision }) + "\n"))
+    let export = ExportOptions { precision };
+    if let Some(e) = sheet.export_error(format, export) {
+        return Err(invalid(format!("--precision: {}", e.message)));
+    }
+    super::print_stdout(&(sheet.render_with(format, export) + "\n"))
 }
 
 fn options(a: &TuneArgs) -> CommissionOptions {

@@ -149,6 +149,9 @@ fn render(
     let sheet = Sheet::new(input)
         .map_err(|e| e.to_string())?
         .with_calibration(calibration);
+    if let Some(e) = sheet.export_error(format, export) {
+        return Err(e.to_string());
+    }
     Ok(sheet.render_with(format, export))
 }
 

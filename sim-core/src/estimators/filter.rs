@@ -66,14 +66,27 @@ impl LowPass4 {
     /// Feed one sample; returns (y, ẏ) *before* the update, i.e. the filter
     /// output at the sample instant. The first sample initialises the filter
     /// at steady state on it (no start-up transient).
+    ///
+    /// The update is written out row by row, x'_i = Φ_i0·x_0 + Φ_i1·x_1 +
+    /// Φ_i2·x_2 + Φ_i3·x_3 + Γ_i·u summed left to right, so the exported PLC
+    /// block (web/src/sheet/st/lowpass.rs) computes the same binary64 numbers.
     pub fn step(&mut self, u: f64) -> (f64, f64) {
         if !self.primed {
             self.x = Vector4::new(u, 0.0, 0.0, 0.0);
             self.primed = true;
         }
         let out = (self.x[0], self.x[1]);
-        self.x = self.phi * self.x + self.gamma * u;
+        let (p, g, x) = (&self.phi, &self.gamma, self.x);
+        self.x = Vector4::from_fn(|i, _| {
+            p[(i, 0)] * x[0] + p[(i, 1)] * x[1] + p[(i, 2)] * x[2] + p[(i, 3)] * x[3] + g[i] * u
+        });
         out
+    }
+
+    /// The discrete state matrix Φ (rows) and input vector Γ of the update.
+    pub fn coefficients(&self) -> ([[f64; 4]; 4], [f64; 4]) {
+        let phi = std::array::from_fn(|i| std::array::from_fn(|j| self.phi[(i, j)]));
+        (phi, std::array::from_fn(|i| self.gamma[i]))
     }
 }
 

@@ -104,21 +104,13 @@ fn tuning(c: &ControllerConfig, control_period_s: f64) -> Result<MstaTuning, She
             "the exported function block implements \"agc\"",
         ));
     }
-    if p.adaptation.is_some() {
-        // Issue #15: the ST function block has no gain adaptation yet; a
-        // sheet must not export a controller that behaves differently.
-        return Err(invalid(
-            "controller.adaptation",
-            "the exported function block does not implement the gain adaptation yet; \
-             export the M-STA without \"adaptation\"",
-        ));
-    }
     Ok(MstaTuning {
         gamma_bar: p.gamma_bar,
         delta: p.delta,
         integral_window_m: p.integral_window_m,
         error_unit_m: p.error_unit_m,
         control_period_s,
+        adaptation: p.adaptation,
     })
 }
 

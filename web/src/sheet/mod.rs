@@ -163,6 +163,10 @@ pub struct MstaTuning {
     pub error_unit_m: f64,
     /// Control period the parameters were tuned at, s.
     pub control_period_s: f64,
+    /// Online K̂_vA correction of the AGC (issue #15), exported in the
+    /// function block; absent: the plain AGC.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<sim_core::control::AdaptationConfig>,
 }
 
 impl MstaTuning {
@@ -417,6 +421,22 @@ impl Sheet {
         self.render_with(format, ExportOptions::default())
     }
 
+    /// Why this sheet cannot be exported with `options`, if it cannot: the
+    /// gain adaptation is exported in `LREAL` only (its 1 Hz filters at a
+    /// millisecond cycle need binary64; no binary32 model of it is tested).
+    pub fn export_error(&self, format: Format, options: ExportOptions) -> Option<SheetError> {
+        let code = matches!(format, Format::St | Format::Plcopen);
+        (code && options.precision == Precision::Real && self.tuning.adaptation.is_some()).then(
+            || {
+                invalid(
+                    "precision",
+                    "the gain adaptation is exported in LREAL only; use precision lreal, or \
+                     export the M-STA without \"adaptation\"",
+                )
+            },
+        )
+    }
+
     /// [`Sheet::render`] with the controller-code options (`REAL` or `LREAL`).
     pub fn render_with(&self, format: Format, options: ExportOptions) -> String {
         match format {
@@ -576,7 +596,13 @@ fn validate_tuning(t: &MstaTuning) -> Result<(), SheetError> {
         1e-5,
         0.1,
         "a period in s",
-    )
+    )?;
+    if let Some(a) = &t.adaptation {
+        a.validate("tuning.adaptation")
+            .map_err(|e| invalid(&e.field, e.message))?;
+        st::lowpass::coefficients(a, t.control_period_s)?;
+    }
+    Ok(())
 }
 
 fn validate_sensors(c: &SensorScaling) -> Result<(), SheetError> {

@@ -104,6 +104,7 @@ fn type_xml(t: &Ty, p: Precision) -> String {
             n - 1,
             p.type_name()
         ),
+        Ty::Fb(name) => format!("<derived name=\"{name}\"/>"),
         other => format!("<{}/>", st::type_text(other, p)),
     }
 }

@@ -12,6 +12,7 @@
 //! docs/sheet.md). Everything emitted is ASCII; identifiers avoid the
 //! standard's keywords and standard function names.
 
+pub mod lowpass;
 pub mod msta;
 pub mod pi;
 pub mod scale;
@@ -98,6 +99,8 @@ pub enum Ty {
     Dint,
     /// `ARRAY[0..n-1] OF` the float type.
     FloatArray(usize),
+    /// An instance of the named function block.
+    Fb(&'static str),
 }
 
 /// Initial value of a declared variable.
@@ -209,10 +212,18 @@ pub struct ExportOptions {
     pub precision: Precision,
 }
 
-/// The blocks exported for a sheet: the M-STA, the sensor scaling, and the
-/// PI benchmark when the sheet carries a `pi` benchmark.
+/// The blocks exported for a sheet: the filter of the gain adaptation (when
+/// the M-STA adapts; declared before its user), the M-STA, the sensor
+/// scaling, and the PI benchmark when the sheet carries a `pi` benchmark.
 pub fn blocks(s: &Sheet, o: ExportOptions) -> Vec<Block> {
-    let mut v = vec![msta::block(s, o.precision), scale::block(s, o.precision)];
+    let mut v = Vec::new();
+    if let Some(a) = &s.tuning.adaptation
+        && let Ok((phi, gamma)) = lowpass::coefficients(a, s.tuning.control_period_s)
+    {
+        v.push(lowpass::block(&phi, &gamma, a.filter_hz, o.precision));
+    }
+    v.push(msta::block(s, o.precision));
+    v.push(scale::block(s, o.precision));
     if let Some(p) = pi::benchmark_params(s) {
         v.push(pi::block(&p, s.tuning.control_period_s, o.precision));
     }
@@ -315,6 +326,7 @@ pub fn type_text(t: &Ty, p: Precision) -> String {
         Ty::Int => "INT".into(),
         Ty::Dint => "DINT".into(),
         Ty::FloatArray(n) => format!("ARRAY[0..{}] OF {}", n - 1, p.type_name()),
+        Ty::Fb(name) => (*name).into(),
     }
 }
 

@@ -49,6 +49,7 @@ pub(crate) fn sample_input() -> SheetInput {
             integral_window_m: 2e-4,
             error_unit_m: 1e-3,
             control_period_s: 1e-3,
+            adaptation: None,
         },
         metrics: SheetMetrics {
             rms_error_m: 4.2e-4,

@@ -438,6 +438,11 @@ fn type_text(t: roxmltree::Node) -> Result<String, String> {
                 d.attribute("upper").unwrap_or("?")
             ))
         }
+        // A function block instance (`<derived name="FB_…"/>`).
+        "derived" => inner
+            .attribute("name")
+            .map(str::to_string)
+            .ok_or_else(|| "derived type without name".to_string()),
         elementary => Ok(elementary.to_string()),
     }
 }
