@@ -5,7 +5,7 @@
 
 use sim_core::control::DriveModel;
 use sim_core::identify::excite::{
-    Piece, Program, SensorModel, standard_program, synthetic_measurement,
+    Piece, Program, SensorModel, short_step_program, standard_program, synthetic_measurement,
 };
 use sim_core::identify::params::{Param, plant_with};
 use sim_core::identify::replay::{ReplayInputs, ReplayMode, replay};
@@ -279,18 +279,7 @@ fn calibration_restores_the_msta_on_axis3_tc3_with_kva_15_percent_off() {
 /// with K_vA 15 % low: small enough for tests of the procedure.
 fn short_trace(sc: &Scenario) -> MeasuredTrace {
     let truth = plant_with(&sc.plant, &[(Param::KvaScale, 0.85)]);
-    let hold = |u: f64, duration_s: f64| Piece::Hold { u, duration_s };
-    let program = Program {
-        pieces: vec![
-            hold(0.0, 0.3),
-            hold(0.3, 0.6),
-            hold(0.0, 0.3),
-            hold(-0.3, 0.6),
-            hold(0.0, 0.3),
-            hold(0.3, 0.4),
-        ],
-        ..standard_program(&sc.plant)
-    };
+    let program = short_step_program(&sc.plant);
     let samples = machine_run(sc, &program, &truth, 0.0);
     synthetic_measurement(&samples, &SENSORS, false)
 }

@@ -9,7 +9,7 @@ use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use serde_json::{Value, json};
 use sim_core::identify::excite::{
-    Piece, Program, SensorModel, standard_program, synthetic_measurement, twin_run,
+    SensorModel, short_step_program, synthetic_measurement, twin_run,
 };
 use sim_core::identify::params::{Param, plant_with};
 
@@ -24,18 +24,7 @@ fn plc_csv() -> String {
     let doc = sim_core::presets::scenario_document("axis3_tc3").unwrap();
     let sc = sim_core::Scenario::from_value(doc, valve_catalog::Catalog::builtin()).unwrap();
     let truth = plant_with(&sc.plant, &[(Param::KvaScale, 0.85)]);
-    let hold = |u: f64, duration_s: f64| Piece::Hold { u, duration_s };
-    let program = Program {
-        pieces: vec![
-            hold(0.0, 0.3),
-            hold(0.3, 0.6),
-            hold(0.0, 0.3),
-            hold(-0.3, 0.6),
-            hold(0.0, 0.3),
-            hold(0.3, 0.4),
-        ],
-        ..standard_program(&sc.plant)
-    };
+    let program = short_step_program(&sc.plant);
     let samples = twin_run(&program, &sc, &truth).unwrap();
     let sensors = SensorModel {
         position_resolution_m: 1e-6,

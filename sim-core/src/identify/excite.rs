@@ -165,6 +165,24 @@ pub fn standard_program(p: &PlantParams) -> Program {
     }
 }
 
+/// A short step experiment (2.5 s): ±30 % command steps with holds, inside
+/// the standard program's band. Small enough for quick fits, tests and the
+/// browser walk, where the standard program's 30 s would be too slow.
+pub fn short_step_program(p: &PlantParams) -> Program {
+    let hold = |u: f64, duration_s: f64| Piece::Hold { u, duration_s };
+    Program {
+        pieces: vec![
+            hold(0.0, 0.3),
+            hold(0.3, 0.6),
+            hold(0.0, 0.3),
+            hold(-0.3, 0.6),
+            hold(0.0, 0.3),
+            hold(0.3, 0.4),
+        ],
+        ..standard_program(p)
+    }
+}
+
 impl Program {
     pub fn duration_s(&self) -> f64 {
         self.pieces.iter().map(Piece::duration_s).sum()
