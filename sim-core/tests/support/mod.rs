@@ -1,5 +1,5 @@
-//! Plant fixtures shared by the integration tests (each test file includes
-//! this module with `mod support;`).
+//! Plant fixtures shared by the integration-test binaries `linear` and
+//! `tuning` (each declares this module with `mod support;`).
 
 use sim_core::params::*;
 

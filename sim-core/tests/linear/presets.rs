@@ -3,7 +3,7 @@
 //! its own linear models and on ours, the automatic design, and a check of
 //! the linearisation against the nonlinear twin (an open-loop ±1 % step,
 //! like the seed's figure 2.17). Numbers are printed for the docs
-//! (`cargo test -p sim-core --test linear_presets -- --nocapture`).
+//! (`cargo test -p sim-core --test linear presets -- --nocapture`).
 
 use serde_json::json;
 use sim_core::control::ControllerConfig;

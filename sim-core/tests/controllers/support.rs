@@ -2,8 +2,6 @@
 //! ẋ = g·x_v with optional input delay and spool slew limit (the "simple
 //! example" plant of section 4.4.1), and a neutral drive model.
 
-#![allow(dead_code)]
-
 use std::collections::VecDeque;
 
 use sim_core::control::{Controller, ControllerConfig, DriveModel, Measurement, ReferenceSample};

@@ -5,9 +5,7 @@
 //! input delay (4.30), the δ limits of M-TA/M-STA (7.25), (7.42), the (7.41)
 //! criterion under the (7.45) rule, and the switching integrator window.
 
-mod controllers_support;
-
-use controllers_support::{IdealIntegrator, neutral_drive, run_fixed_reference, run_with};
+use super::support::{IdealIntegrator, neutral_drive, run_fixed_reference, run_with};
 use sim_core::control::{
     Compensator, ControllerConfig, ReferenceSample, msta_converges, msta_crossing_ratio_bound,
     msta_gains,

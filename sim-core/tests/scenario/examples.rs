@@ -1,6 +1,6 @@
 //! The example scenario files under `examples/` parse, validate and are the
 //! preset documents they were generated from (regenerate them with
-//! `UPDATE_EXAMPLES=1 cargo test -p sim-core --test scenario_examples`).
+//! `UPDATE_EXAMPLES=1 cargo test -p sim-core --test scenario examples`).
 
 use std::path::PathBuf;
 
