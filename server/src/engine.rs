@@ -10,7 +10,7 @@ use serde::Serialize;
 use serde_json::Value;
 use sim_core::control::{ControllerConfig, GainCompensator, Measurement};
 use sim_core::linear::{self, AnalysisReport, AnalysisRequest};
-use sim_core::metrics::MetricsAccumulator;
+use sim_core::metrics::{Metrics, MetricsAccumulator};
 use sim_core::reference::ReferenceProgram;
 use sim_core::{RunOptions, Sample, Scenario, ScenarioError, Simulation, ValveResolver};
 use utoipa::ToSchema;
@@ -67,7 +67,7 @@ pub struct SimPlant {
     /// Relief energy at the start of the current cycle, J (its
     /// `relief_energy_j` is the energy dissipated since then, as in `sim::run`).
     cycle_energy0: f64,
-    finished: Option<Value>,
+    finished: Option<Metrics>,
 }
 
 impl SimPlant {
@@ -116,7 +116,7 @@ impl LivePlant for SimPlant {
         // Same cycle assignment as sim::run (a sample at a pass boundary opens the next pass).
         let c = (s.t_s / self.pass_s + 1e-9).floor() as u64;
         if c != self.cycle {
-            self.finished = Some(to_json(&self.acc.finish()));
+            self.finished = Some(self.acc.finish());
             self.acc = MetricsAccumulator::new(&self.single, c as f64 * self.pass_s, self.period);
             self.cycle = c;
             self.cycle_energy0 = energy_before;
@@ -132,7 +132,7 @@ impl LivePlant for SimPlant {
         Ok(self.sim.set_controller(config)?)
     }
 
-    fn take_cycle_metrics(&mut self) -> Option<Value> {
+    fn take_cycle_metrics(&mut self) -> Option<Metrics> {
         self.finished.take()
     }
 
@@ -154,8 +154,9 @@ pub fn run_cancellable(
 
 /// Result of a batch run.
 pub struct BatchRun {
-    pub metrics: Value,
-    pub cycles: Value,
+    pub metrics: Metrics,
+    /// Metrics per pass of the reference program.
+    pub cycles: Vec<Metrics>,
     pub trace: Vec<Sample>,
     pub trace_truncated: bool,
 }
@@ -172,8 +173,8 @@ pub fn run_batch(
     };
     let r = run_cancellable(scenario, &opts)?;
     Ok(BatchRun {
-        metrics: to_json(&r.metrics),
-        cycles: to_json(&r.cycles),
+        metrics: r.metrics,
+        cycles: r.cycles,
         trace: r.trace,
         trace_truncated: r.trace_truncated,
     })
@@ -200,14 +201,7 @@ pub fn verify(sc: &Scenario) -> Result<Verification, String> {
     pi_sc.controller = pi_config.clone();
     let ours = run_batch(sc, VERIFY_TRACE_EVERY, usize::MAX)?;
     let bench = run_batch(&pi_sc, VERIFY_TRACE_EVERY, usize::MAX)?;
-    let ratio = |k: &str| {
-        let (a, b) = (ours.metrics[k].as_f64(), bench.metrics[k].as_f64());
-        a.zip(b).filter(|(_, b)| *b > 0.0).map(|(a, b)| a / b)
-    };
-    let ratio_to_pi = crate::log::RatioToPi {
-        rms_error: ratio("rms_error_m"),
-        max_error: ratio("max_error_m"),
-    };
+    let ratio_to_pi = crate::log::RatioToPi::of(&ours.metrics, &bench.metrics);
     let summary = crate::log::Verified {
         controller: crate::log::VerifiedRun {
             config: to_json(&sc.controller),
@@ -618,7 +612,7 @@ mod tests {
         }
         assert_eq!(cycles.len(), 2, "two finished passes");
         for (c, (l, b)) in cycles.iter().zip(&batch.cycles).enumerate() {
-            let l = l["relief_energy_j"].as_f64().expect("relief_energy_j");
+            let l = l.relief_energy_j;
             assert!(b.relief_energy_j > 1.0, "pass {c}: {} J", b.relief_energy_j);
             let rel = (l - b.relief_energy_j).abs() / b.relief_energy_j;
             assert!(

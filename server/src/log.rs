@@ -14,6 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use sim_core::metrics::Metrics;
 use sim_core::tuning::{
     CornerCheck, Criteria, NominalPass, Recommendation, RobustnessReport, SweepPlants, SweepResult,
     Targets,
@@ -117,16 +118,14 @@ pub struct WizardMoved {
 pub struct CycleMetrics {
     /// Pass number of the live run, from 1.
     pub cycle: u64,
-    #[schema(value_type = sim_core::metrics::Metrics)]
-    pub metrics: Value,
+    pub metrics: Metrics,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Evaluated {
     #[schema(value_type = sim_core::control::ControllerConfig)]
     pub controller: Value,
-    #[schema(value_type = sim_core::metrics::Metrics)]
-    pub metrics: Value,
+    pub metrics: Metrics,
 }
 
 /// `{controller, pi_benchmark, ratio_to_pi, param_set}` of `POST …/verify`.
@@ -145,8 +144,7 @@ pub struct Verified {
 pub struct VerifiedRun {
     #[schema(value_type = sim_core::control::ControllerConfig)]
     pub config: Value,
-    #[schema(value_type = sim_core::metrics::Metrics)]
-    pub metrics: Value,
+    pub metrics: Metrics,
 }
 
 /// The automatically designed PI benchmark, its design and metrics.
@@ -157,8 +155,7 @@ pub struct BenchmarkRun {
     /// The PI design (gains and the figures they came from).
     #[schema(value_type = sim_core::linear::PiDesign)]
     pub design: Value,
-    #[schema(value_type = sim_core::metrics::Metrics)]
-    pub metrics: Value,
+    pub metrics: Metrics,
 }
 
 /// The M-STA's errors over the PI's (null when the PI's is zero).
@@ -166,6 +163,17 @@ pub struct BenchmarkRun {
 pub struct RatioToPi {
     pub rms_error: Option<f64>,
     pub max_error: Option<f64>,
+}
+
+impl RatioToPi {
+    /// `ours` over the PI benchmark's `pi`, each error where the PI's is > 0.
+    pub fn of(ours: &Metrics, pi: &Metrics) -> Self {
+        let ratio = |a: f64, b: f64| (b > 0.0).then(|| a / b);
+        Self {
+            rms_error: ratio(ours.rms_error_m, pi.rms_error_m),
+            max_error: ratio(ours.max_error_m, pi.max_error_m),
+        }
+    }
 }
 
 /// A finished sweep: the job's result and the controller it started from.
@@ -388,6 +396,23 @@ impl LogEvent {
     }
 }
 
+/// Metrics as this server logged them, for tests.
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use sim_core::metrics::Metrics;
+
+    /// A run's metrics as the server stored them before issue #14 added
+    /// `max_chamber_pressure_pa` and `relief_energy_j`: `to_value(&Metrics)`
+    /// written out, keys sorted (serde_json's map), no NaN (sim-core's
+    /// metrics are finite for a run that finished).
+    pub const METRICS_BEFORE_ISSUE_14: &str = r#"{"chattering_index_per_s":12.5,"duration_s":11.0,"dwells":[{"error_p2p_m":1e-5,"limit_cycle":false,"oscillation_hz":0.0,"position_m":0.5,"steady_state_error_m":2e-6,"t_end_s":3.0,"t_start_s":2.0}],"limit_cycle_detected":false,"limit_cycle_p2p_m":0.0,"max_abs_u":0.8,"max_error_m":0.0005,"max_overshoot_m":1e-5,"max_settling_time_s":null,"moves":[{"from_m":0.1,"max_error_m":0.0005,"overshoot_m":1e-5,"settling_time_s":0.05,"t_end_s":2.0,"t_start_s":1.0,"to_m":0.5}],"rms_error_m":0.0001,"rms_u":0.3,"samples":11000,"saturation_share":0.0,"settling_band_m":0.0005,"steady_state_error_m":2e-6}"#;
+
+    /// [`METRICS_BEFORE_ISSUE_14`] as the type.
+    pub fn metrics() -> Metrics {
+        serde_json::from_str(METRICS_BEFORE_ISSUE_14).expect("logged metrics read")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -398,7 +423,7 @@ mod tests {
     /// responses of a running server).
     fn fixtures() -> Vec<(&'static str, Value)> {
         let controller = json!({"kind": "msta", "gamma_bar": 4.0, "delta": 8.0});
-        let metrics = json!({"rms_error_m": 1e-4, "max_error_m": 5e-4});
+        let metrics = serde_json::to_value(fixtures::metrics()).unwrap();
         let mref =
             json!({"id": 1, "name": "m", "map": "default", "samples": 100, "duration_s": 1.0});
         let robust = robustness_report();
@@ -529,14 +554,57 @@ mod tests {
 
     #[test]
     fn a_verify_logged_before_param_set_was_added_still_reads() {
+        let m = serde_json::to_value(fixtures::metrics()).unwrap();
         let old = json!({
-            "controller": {"config": {"kind": "msta"}, "metrics": {}},
-            "pi_benchmark": {"config": {"kind": "pi"}, "design": {}, "metrics": {}},
+            "controller": {"config": {"kind": "msta"}, "metrics": m},
+            "pi_benchmark": {"config": {"kind": "pi"}, "design": {}, "metrics": m},
             "ratio_to_pi": {"rms_error": null, "max_error": null}
         });
         let e = LogEvent::from_stored("verify".into(), old.clone());
         assert!(matches!(&e, LogEvent::Verify(v) if v.param_set.is_none()));
         assert_eq!(e.data().unwrap(), old);
+    }
+
+    /// Metrics logged before issue #14 (no max_chamber_pressure_pa, no
+    /// relief_energy_j) read as sim-core's type in each kind that holds
+    /// them, the two later figures 0; metrics that are not the type (a hand
+    /// edit) leave the entry as stored, never an error.
+    #[test]
+    fn metrics_logged_before_issue_14_read_as_the_type() {
+        let old: Value = serde_json::from_str(fixtures::METRICS_BEFORE_ISSUE_14).unwrap();
+        let c = json!({"kind": "msta"});
+        let rows = [
+            ("cycle_metrics", json!({"cycle": 2, "metrics": old})),
+            ("evaluation", json!({"controller": c, "metrics": old})),
+            (
+                "verify",
+                json!({"controller": {"config": c, "metrics": old},
+                       "pi_benchmark": {"config": c, "design": {}, "metrics": old},
+                       "ratio_to_pi": {"rms_error": 1.0, "max_error": 1.0}}),
+            ),
+        ];
+        for (kind, data) in rows {
+            let m = match LogEvent::from_stored(kind.into(), data) {
+                LogEvent::CycleMetrics(c) => c.metrics,
+                LogEvent::Evaluation(e) => e.metrics,
+                LogEvent::Verify(v) => {
+                    assert_eq!(v.pi_benchmark.metrics, v.controller.metrics);
+                    v.controller.metrics
+                }
+                other => panic!("{kind} read as {other:?}"),
+            };
+            assert_eq!(
+                (m.samples, m.rms_error_m, m.max_error_m),
+                (11000, 1e-4, 5e-4)
+            );
+            assert_eq!(m.max_settling_time_s, None);
+            assert_eq!(m.moves[0].settling_time_s, Some(0.05));
+            assert_eq!(m.dwells[0].steady_state_error_m, 2e-6);
+            assert_eq!((m.max_chamber_pressure_pa, m.relief_energy_j), (0.0, 0.0));
+        }
+        let edited = json!({"cycle": 2, "metrics": {"rms_error_m": "small"}});
+        let e = LogEvent::from_stored("cycle_metrics".into(), edited.clone());
+        assert_eq!((e.kind(), e.data().unwrap()), (None, edited));
     }
 
     #[test]

@@ -452,7 +452,7 @@ pub async fn ensure_live(state: &AppState, id: &str) -> Result<Attached, Session
         let factory: PlantFactory = Box::new(move || {
             engine::SimPlant::new(&scenario).map(|p| Box::new(p) as Box<dyn crate::live::LivePlant>)
         });
-        let on_cycle: OnCycle = Box::new(move |cycle: u64, param_set: i64, metrics: Value| {
+        let on_cycle: OnCycle = Box::new(move |cycle: u64, param_set: i64, metrics| {
             let e = LogEvent::CycleMetrics(log::CycleMetrics { cycle, metrics });
             store.submit_log(sid.clone(), param_set, vec![e]);
         });

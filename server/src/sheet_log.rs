@@ -61,10 +61,7 @@ impl SheetLog {
     /// Are the session's current parameters (set `param_set`) verified? The
     /// latest verify is of the highest parameter set verified so far.
     pub fn verified(&self, param_set: i64) -> bool {
-        self.evidence
-            .iter()
-            .find(|e| matches!(e.event, LogEvent::Verify(_)))
-            .is_some_and(|e| e.param_set == param_set)
+        latest_verify(&self.evidence).is_some_and(|e| e.param_set == param_set)
     }
 
     /// Session name, id, the latest PI benchmark, the robustness check of
@@ -90,14 +87,21 @@ impl SheetLog {
 }
 
 /// The PI benchmark of the latest `verify` (`log` newest first); none if
-/// that entry's metrics do not read (an older verify is of older parameters).
+/// that entry does not read as a verify (an older verify is of older
+/// parameters).
 fn benchmark_of(log: &[StoredEntry]) -> Option<Benchmark> {
+    match &latest_verify(log)?.event {
+        LogEvent::Verify(v) => Some(benchmark(v)),
+        _ => None,
+    }
+}
+
+/// The newest row stored as a `verify` (`log` newest first), read or not:
+/// its parameter set is the column's, and an unreadable newest verify is
+/// not replaced by an older one.
+fn latest_verify(log: &[StoredEntry]) -> Option<&StoredEntry> {
     log.iter()
-        .find_map(|e| match &e.event {
-            LogEvent::Verify(v) => Some(benchmark(v)),
-            _ => None,
-        })
-        .flatten()
+        .find(|e| e.event.kind_name() == LogKind::Verify.as_str())
 }
 
 /// The calibration in force as the sheet states it (issue #12).
@@ -198,15 +202,13 @@ fn choices_of(log: &[StoredEntry], current: &ControllerConfig) -> Vec<sheet::Ste
         .collect()
 }
 
-/// The PI side of a `verify` entry (its metrics as sim-core wrote them;
-/// `None` if they do not read as metrics).
-fn benchmark(v: &log::Verified) -> Option<Benchmark> {
+/// The PI side of a `verify` entry.
+fn benchmark(v: &log::Verified) -> Benchmark {
     let pi = &v.pi_benchmark;
-    let m: sim_core::metrics::Metrics = serde_json::from_value(pi.metrics.clone()).ok()?;
-    Some(Benchmark {
+    Benchmark {
         controller: pi.config.clone(),
-        metrics: (&m).into(),
-    })
+        metrics: (&pi.metrics).into(),
+    }
 }
 
 fn log_line(e: &StoredEntry) -> LogEntry {
@@ -279,17 +281,19 @@ fn sweep_text(o: &log::SweepOutcome) -> String {
     )
 }
 
-/// RMS and max error of a run's metrics (as sim-core wrote them).
-fn metrics_text(m: &Value) -> String {
-    let mm = |k: &str| {
-        m.get(k)
-            .and_then(Value::as_f64)
-            .map_or("–".into(), |v| format!("{:.3} mm", v * 1e3))
+/// RMS and max error of a run's metrics ("–" for one that is not a number).
+fn metrics_text(m: &sim_core::metrics::Metrics) -> String {
+    let mm = |v: f64| {
+        if v.is_finite() {
+            format!("{:.3} mm", v * 1e3)
+        } else {
+            "–".into()
+        }
     };
     format!(
         "RMS error {}, max error {}",
-        mm("rms_error_m"),
-        mm("max_error_m")
+        mm(m.rms_error_m),
+        mm(m.max_error_m)
     )
 }
 
@@ -309,8 +313,8 @@ mod tests {
 
     fn verify(param_set: i64) -> Value {
         json!({
-            "controller": {"config": {"kind": "msta"}, "metrics": {"rms_error_m": 1e-4, "max_error_m": 2e-4}},
-            "pi_benchmark": {"config": {"kind": "pi", "kp": 4.0}, "design": {}, "metrics": {}},
+            "controller": {"config": {"kind": "msta"}, "metrics": metrics(1e-4, 2e-4)},
+            "pi_benchmark": {"config": {"kind": "pi", "kp": 4.0}, "design": {}, "metrics": metrics(3e-4, 5e-4)},
             "ratio_to_pi": {"rms_error": null, "max_error": null},
             "param_set": param_set
         })
@@ -339,7 +343,8 @@ mod tests {
         assert!(!none.verified(1));
     }
 
-    /// SPEC §6 metrics of a run with these errors (every field, so they read).
+    /// SPEC §6 metrics of a run with these errors, as the server logged
+    /// them before issue #14 (no max_chamber_pressure_pa, relief_energy_j).
     fn metrics(rms_m: f64, max_m: f64) -> Value {
         json!({
             "samples": 100, "duration_s": 1.0, "rms_error_m": rms_m, "max_error_m": max_m,
@@ -408,13 +413,20 @@ mod tests {
             robustness_of(&evidence, &msta(5.0)).is_none(),
             "never checked"
         );
-        // A newest verify whose metrics do not read is not replaced by an
-        // older one (that is of other parameters).
+        // A newest verify whose metrics do not read (the entry is kept as
+        // stored) is not replaced by an older one (that is of other parameters).
         let mut unread = verify_with_pi(9.0, 6);
         unread["pi_benchmark"]["metrics"] = json!({});
         let mut newer = vec![entry(13, 6, "verify", unread)];
+        assert_eq!(newer[0].event.kind(), None, "kept as stored");
         newer.extend(evidence);
         assert!(benchmark_of(&newer).is_none());
+        let log = SheetLog {
+            evidence: newer,
+            recent: vec![],
+            omitted: false,
+        };
+        assert!(log.verified(6), "its parameter set is the row's");
     }
 
     #[test]

@@ -23,8 +23,7 @@ pub struct Evaluation {
     pub param_set: i64,
     #[schema(value_type = sim_core::control::ControllerConfig)]
     pub controller: Value,
-    #[schema(value_type = sim_core::metrics::Metrics)]
-    pub metrics: Value,
+    pub metrics: sim_core::metrics::Metrics,
 }
 
 /// Run the program once with the current parameters; logs an `evaluation`.

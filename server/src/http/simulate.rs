@@ -8,6 +8,7 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use sim_core::metrics::Metrics;
 use sim_core::{Sample, Scenario};
 use utoipa::{IntoParams, ToSchema};
 
@@ -38,16 +39,14 @@ pub struct SimulateQuery {
 #[derive(Debug, Serialize, ToSchema)]
 pub struct SimulateResult {
     /// SPEC §6 metrics of the run.
-    #[schema(value_type = sim_core::metrics::Metrics)]
-    pub metrics: Value,
+    pub metrics: Metrics,
     /// Trace, column-major (`Sample::COLUMNS`: SPEC §7 names plus v_m_s,
     /// v_ref_m_s, gain_true_m_s); absent with `trace=false`.
     pub trace: Option<crate::engine::TraceColumns>,
     /// Control samples between two trace rows.
     pub decimate: usize,
     /// Metrics per pass of the reference program.
-    #[schema(value_type = Vec<sim_core::metrics::Metrics>)]
-    pub cycles: Value,
+    pub cycles: Vec<Metrics>,
     /// True if --max-trace-points cut the trace short.
     pub trace_truncated: bool,
 }
@@ -193,7 +192,7 @@ where
 /// The trace as the CLI's `--trace x.csv` writes it (`trace_out`: the
 /// same bytes as the per-value `format!` + `join` this used before, without
 /// an allocation per value, issue #14).
-fn csv_response(metrics: &Value, trace: &[Sample]) -> Response {
+fn csv_response(metrics: &impl Serialize, trace: &[Sample]) -> Response {
     let mut out = Vec::with_capacity(trace.len() * 160);
     // Writing into a Vec cannot fail.
     let _ = crate::trace_out::write_csv(&mut out, trace);
@@ -203,7 +202,8 @@ fn csv_response(metrics: &Value, trace: &[Sample]) -> Response {
         out,
     )
         .into_response();
-    if let Ok(v) = axum::http::HeaderValue::from_str(&metrics.to_string()) {
+    let header = serde_json::to_string(metrics).unwrap_or_default();
+    if let Ok(v) = axum::http::HeaderValue::from_str(&header) {
         resp.headers_mut().insert("x-hydrotune-metrics", v);
     }
     resp

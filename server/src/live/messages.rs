@@ -87,7 +87,7 @@ pub enum ServerMsg {
         /// True if the parameters changed during this cycle: its metrics
         /// describe no single set and are not logged (issue #11).
         mixed: bool,
-        metrics: Value,
+        metrics: sim_core::metrics::Metrics,
     },
     /// A new controller parameter set is in force from the next control sample.
     Controller { param_set: i64, controller: Value },

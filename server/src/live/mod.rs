@@ -16,6 +16,7 @@ use std::sync::{Arc, Mutex, mpsc};
 use serde_json::Value;
 use sim_core::Sample;
 use sim_core::control::ControllerConfig;
+use sim_core::metrics::Metrics;
 use tokio::sync::{broadcast, watch};
 
 pub use clock::{Clock, ManualClock, SystemClock};
@@ -35,7 +36,7 @@ pub trait LivePlant: Send + 'static {
     /// New controller from the next control sample on.
     fn set_controller(&mut self, config: &ControllerConfig) -> Result<(), LivePlantError>;
     /// Metrics of the reference-program cycle that the last step completed.
-    fn take_cycle_metrics(&mut self) -> Option<Value>;
+    fn take_cycle_metrics(&mut self) -> Option<Metrics>;
     /// The adaptive AGC's ρ̂ (extending, retracting), `None` while no
     /// adaptation is in force (issue #15).
     fn gain_correction(&self) -> Option<[f64; 2]> {
@@ -207,7 +208,7 @@ impl LiveHandle {
 pub type PlantFactory = Box<dyn FnOnce() -> Result<Box<dyn LivePlant>, LivePlantError> + Send>;
 
 /// Called with (cycle, param_set, metrics) after each completed cycle.
-pub type OnCycle = Box<dyn FnMut(u64, i64, Value) + Send>;
+pub type OnCycle = Box<dyn FnMut(u64, i64, Metrics) + Send>;
 
 /// Why a viewer could not be attached.
 #[derive(Debug, PartialEq, Eq)]

@@ -10,6 +10,7 @@ use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::Duration;
 
 use serde_json::Value;
+use sim_core::metrics::Metrics;
 use tokio::sync::{broadcast, watch};
 
 use super::clock::Clock;
@@ -43,7 +44,7 @@ pub struct Outputs {
     pub status: watch::Sender<StatusSnapshot>,
     pub viewers: Arc<AtomicUsize>,
     /// Called with (cycle, param_set, metrics) after each completed cycle.
-    pub on_cycle: Box<dyn FnMut(u64, i64, Value) + Send>,
+    pub on_cycle: super::OnCycle,
 }
 
 /// The most simulated time one tick may owe; beyond it the runner is behind
@@ -193,7 +194,7 @@ impl Runner {
         Ok(())
     }
 
-    fn finish_cycle(&mut self, metrics: Value) {
+    fn finish_cycle(&mut self, metrics: Metrics) {
         self.flush_frame();
         let (cycle, param_set) = (self.cycle, self.cfg.param_set);
         let mixed = self.cycle_started_with != param_set;

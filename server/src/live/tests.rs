@@ -53,11 +53,18 @@ impl LivePlant for Toy {
             _ => Err(ScenarioError::new("controller.kind", "toy plant takes pi_agc only").into()),
         }
     }
-    fn take_cycle_metrics(&mut self) -> Option<Value> {
+    fn take_cycle_metrics(&mut self) -> Option<Metrics> {
         self.steps
             .is_multiple_of(1000)
-            .then(|| json!({ "steps": self.steps }))
+            .then(|| toy_metrics(self.steps as usize))
     }
+}
+
+/// A cycle's metrics: only its sample count is the toy's.
+fn toy_metrics(samples: usize) -> Metrics {
+    let program = sim_core::reference::ReferenceProgram::preset("tc1").expect("preset");
+    let none = sim_core::metrics::MetricsAccumulator::new(&program, 0.0, 0.001).finish();
+    Metrics { samples, ..none }
 }
 
 /// 50 frames per second of the manual clock.
@@ -99,7 +106,7 @@ fn start_as(reg: &LiveRegistry, id: &str, c: RunnerConfig) -> Result<(Attached, 
     let cycles = Arc::new(Mutex::new(Vec::new()));
     let seen = cycles.clone();
     let on_cycle: OnCycle =
-        Box::new(move |c: u64, p: i64, _m: Value| seen.lock().unwrap().push((c, p)));
+        Box::new(move |c: u64, p: i64, _m: Metrics| seen.lock().unwrap().push((c, p)));
     reg.attach(id, 16, move || (c, toy(), on_cycle))
         .map(|a| (a, cycles))
 }
@@ -226,7 +233,7 @@ async fn a_cycle_is_logged_before_it_is_broadcast() {
     let (reg, clock) = registry(1, 4096);
     let (logged_tx, mut logged) = tokio::sync::mpsc::unbounded_channel::<u64>();
     let (ack, acked) = std_mpsc::channel::<()>();
-    let on_cycle: OnCycle = Box::new(move |c: u64, _p: i64, _m: Value| {
+    let on_cycle: OnCycle = Box::new(move |c: u64, _p: i64, _m: Metrics| {
         let _ = logged_tx.send(c);
         let _ = acked.recv();
     });

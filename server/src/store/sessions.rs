@@ -504,7 +504,7 @@ mod tests {
     fn cycle(n: u64) -> LogEvent {
         LogEvent::CycleMetrics(CycleMetrics {
             cycle: n,
-            metrics: json!({}),
+            metrics: crate::log::fixtures::metrics(),
         })
     }
 
@@ -679,12 +679,22 @@ mod tests {
             .unwrap();
         store
             .call(|conn| {
+                // Metrics as the server logged them before issue #14.
+                let m = crate::log::fixtures::METRICS_BEFORE_ISSUE_14;
+                let verify = format!(
+                    r#"{{"controller":{{"config":{{"kind":"msta"}},"metrics":{m}}},"pi_benchmark":{{"config":{{"kind":"pi"}},"design":{{}},"metrics":{m}}},"ratio_to_pi":{{"max_error":null,"rms_error":0.5}}}}"#
+                );
+                let cycle = format!(r#"{{"cycle":4,"metrics":{m}}}"#);
                 conn.execute_batch(
                     r#"INSERT INTO log (session_id, seq, t_ms, kind, param_set, data) VALUES
                     ('a', 2, 5, 'wizard', 1, '{"from":"setup","to":"step1"}'),
-                    ('a', 3, 6, 'verify', 1, '{"controller":{"config":{"kind":"msta"},"metrics":{}},"pi_benchmark":{"config":{"kind":"pi"},"design":{},"metrics":{}},"ratio_to_pi":{"max_error":null,"rms_error":0.5}}'),
                     ('a', 4, 7, 'annotation', 1, '{"text":"from a newer server"}'),
                     ('a', 5, 8, 'speed', 1, '"not an object"');"#,
+                )?;
+                conn.execute(
+                    "INSERT INTO log (session_id, seq, t_ms, kind, param_set, data) VALUES
+                     ('a', 3, 6, 'verify', 1, ?1), ('a', 6, 9, 'cycle_metrics', 1, ?2)",
+                    params![verify, cycle],
                 )?;
                 Ok(())
             })
@@ -703,7 +713,14 @@ mod tests {
             .unwrap();
         let e = &page.entries;
         assert!(matches!(&e[0].event, LogEvent::Wizard(w) if w.to == "step1"));
-        assert!(matches!(&e[1].event, LogEvent::Verify(v) if v.ratio_to_pi.rms_error == Some(0.5)));
+        assert!(
+            matches!(&e[1].event, LogEvent::Verify(v) if v.ratio_to_pi.rms_error == Some(0.5)
+            && v.pi_benchmark.metrics.rms_error_m == 1e-4)
+        );
+        assert!(
+            matches!(&e[4].event, LogEvent::CycleMetrics(c) if c.cycle == 4
+            && c.metrics == crate::log::fixtures::metrics())
+        );
         assert_eq!(
             (e[2].event.kind(), e[2].event.kind_name()),
             (None, "annotation")
