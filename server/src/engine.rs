@@ -9,10 +9,11 @@ use std::sync::Arc;
 use serde::Serialize;
 use serde_json::Value;
 use sim_core::control::{ControllerConfig, GainCompensator, Measurement};
-use sim_core::linear::{self, AnalysisReport, AnalysisRequest};
+use sim_core::linear::{self, AnalysisReport, AnalysisRequest, LinearError};
 use sim_core::metrics::{Metrics, MetricsAccumulator};
 use sim_core::reference::ReferenceProgram;
-use sim_core::{RunOptions, Sample, Scenario, ScenarioError, Simulation, ValveResolver};
+use sim_core::{RunOptions, Sample, Scenario, ScenarioError, SimError, Simulation, ValveResolver};
+use thiserror::Error;
 use utoipa::ToSchema;
 
 use crate::axis_check::Warning;
@@ -141,15 +142,121 @@ impl LivePlant for SimPlant {
     }
 }
 
+/// Why a batch run or an analysis has no result (issue #16: a domain error,
+/// turned into an HTTP answer in one place, `http/error.rs`).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum EngineError {
+    /// The scenario does not validate; `prefix` is where the request holds
+    /// it (`scenario`, or empty for a bare document).
+    #[error("{error}")]
+    InvalidScenario {
+        error: ScenarioError,
+        prefix: String,
+    },
+    /// The run costs more than the server allows (`--max-sim-duration-s`,
+    /// `--max-sim-steps`); `field` is the full path of the setting to change.
+    #[error("{message}")]
+    TooLong { field: String, message: String },
+    /// The simulation failed while it ran (diverged, too stiff, a change
+    /// rejected); never `SimError::Cancelled`, which is [`Self::Cancelled`].
+    #[error(transparent)]
+    Simulation(SimError),
+    /// The linear analysis or the PI benchmark design failed.
+    #[error(transparent)]
+    Analysis(#[from] LinearError),
+    /// The request was abandoned or the server is shutting down.
+    #[error("the run was cancelled")]
+    Cancelled,
+}
+
+impl From<SimError> for EngineError {
+    fn from(e: SimError) -> Self {
+        match e {
+            SimError::Cancelled { .. } => Self::Cancelled,
+            other => Self::Simulation(other),
+        }
+    }
+}
+
+/// `prefix` + `.` + `path`, without dangling dots (a field's path in a
+/// request that holds the scenario at `prefix`).
+pub fn join_path(prefix: &str, path: &str) -> String {
+    match (prefix.is_empty(), path.is_empty()) {
+        (true, _) => path.to_string(),
+        (false, true) => prefix.to_string(),
+        (false, false) => format!("{prefix}.{path}"),
+    }
+}
+
+/// The seed's control period (1 kHz, SPEC §3.7): a shorter one is what
+/// makes a run unusually expensive, so a refusal names it.
+const SEED_CONTROL_PERIOD_S: f64 = 1e-3;
+
+/// What a batch run may cost: SPEC §7.1's server limits.
+#[derive(Debug, Clone, Copy)]
+pub struct BatchLimits {
+    /// `--max-sim-duration-s`.
+    pub max_duration_s: f64,
+    /// `--max-sim-steps`.
+    pub max_steps: usize,
+}
+
+/// Validate a scenario held at `prefix` of a request and enforce the batch
+/// cost model: the run costs one controller + plant step per control
+/// period, so duration ÷ period is its CPU time to a constant.
+pub fn validate_for_batch(
+    doc: &Value,
+    resolver: &dyn ValveResolver,
+    limits: BatchLimits,
+    prefix: &str,
+) -> Result<Scenario, EngineError> {
+    let path = |f: &str| join_path(prefix, f);
+    let sc = validate(doc, resolver).map_err(|error| EngineError::InvalidScenario {
+        error,
+        prefix: prefix.to_string(),
+    })?;
+    let max = limits.max_duration_s;
+    if sc.sim.duration_s > max {
+        return Err(EngineError::TooLong {
+            field: path("sim.duration_s"),
+            message: format!(
+                "sim.duration_s exceeds the server limit of {max} s (--max-sim-duration-s)"
+            ),
+        });
+    }
+    let (steps, max_steps) = (sc.sim.steps(), limits.max_steps);
+    if steps > max_steps {
+        let (period, duration) = (sc.sim.control_period_s, sc.sim.duration_s);
+        let blame = if period < SEED_CONTROL_PERIOD_S {
+            "sim.control_period_s"
+        } else {
+            "sim.duration_s"
+        };
+        return Err(EngineError::TooLong {
+            field: path(blame),
+            message: format!(
+                "the run needs {steps} control periods (sim.duration_s {duration} s ÷ \
+                 sim.control_period_s {period} s); the server allows {max_steps} \
+                 (--max-sim-steps): lengthen the period or shorten the run"
+            ),
+        });
+    }
+    Ok(sc)
+}
+
 /// `sim_core::run` that stops when the request that started it is
 /// abandoned or the server shuts down (`crate::cancel`).
 pub fn run_cancellable(
     scenario: &Scenario,
     opts: &RunOptions,
-) -> Result<sim_core::RunResult, String> {
+) -> Result<sim_core::RunResult, EngineError> {
     let drive = sim_core::control::DriveModel::from_plant(&scenario.plant);
-    sim_core::run_with_cancel(scenario, drive, opts, &crate::cancel::cancelled)
-        .map_err(|e| e.to_string())
+    Ok(sim_core::run_with_cancel(
+        scenario,
+        drive,
+        opts,
+        &crate::cancel::cancelled,
+    )?)
 }
 
 /// Result of a batch run.
@@ -166,7 +273,7 @@ pub fn run_batch(
     scenario: &Scenario,
     keep_every: usize,
     max_samples: usize,
-) -> Result<BatchRun, String> {
+) -> Result<BatchRun, EngineError> {
     let opts = RunOptions {
         trace_every: keep_every.max(1),
         max_samples,
@@ -181,7 +288,7 @@ pub fn run_batch(
 }
 
 /// The linear analysis of SPEC §3.9 / §7.1 `analyze` for the scenario.
-pub fn analysis(sc: &Scenario) -> Result<AnalysisReport, String> {
+pub fn analysis(sc: &Scenario) -> Result<AnalysisReport, LinearError> {
     let req = AnalysisRequest {
         plant: &sc.plant,
         controller: &sc.controller,
@@ -189,13 +296,13 @@ pub fn analysis(sc: &Scenario) -> Result<AnalysisReport, String> {
         control_period_s: sc.sim.control_period_s,
         bode_points: 0,
     };
-    linear::analyze(&req).map_err(|e| e.to_string())
+    linear::analyze(&req)
 }
 
 /// SPEC §8 verify: the session's controller and the automatically designed
 /// PI benchmark (GM 8–9 dB, PM 75–85°, (2.100)) on the same program.
-pub fn verify(sc: &Scenario) -> Result<Verification, String> {
-    let pi = linear::benchmark_pi(&sc.plant).map_err(|e| e.to_string())?;
+pub fn verify(sc: &Scenario) -> Result<Verification, EngineError> {
+    let pi = linear::benchmark_pi(&sc.plant)?;
     let pi_config = pi.pi_config();
     let mut pi_sc = sc.clone();
     pi_sc.controller = pi_config.clone();
@@ -472,7 +579,7 @@ pub fn derived(doc: &Value, resolver: &dyn ValveResolver, cat: &valve_catalog::C
             (Some(r), Some(pi))
         }
         Err(e) => {
-            warnings.push(Warning::new("linear_analysis_failed", e));
+            warnings.push(Warning::new("linear_analysis_failed", e.to_string()));
             (None, None)
         }
     };
@@ -623,6 +730,38 @@ mod tests {
         }
         let total: f64 = batch.cycles.iter().map(|c| c.relief_energy_j).sum();
         assert!((total - batch.metrics.relief_energy_j).abs() <= 1e-9 * total);
+    }
+
+    /// The batch limits name the setting to change, under the request's
+    /// path of the scenario (the checks moved here from the HTTP layer).
+    #[test]
+    fn batch_limits_name_the_field_to_change() {
+        let mut doc = sim_core::presets::scenario_document("axis2_tc1").expect("preset");
+        let limits = BatchLimits {
+            max_duration_s: 60.0,
+            max_steps: 30_000,
+        };
+        let check = |doc: &Value, prefix: &str| {
+            validate_for_batch(doc, &sim_core::NoCatalog, limits, prefix).map(|_| ())
+        };
+        assert_eq!(check(&doc, "scenario"), Ok(()));
+        doc["sim"]["duration_s"] = json!(61.0);
+        let field = |r: Result<(), EngineError>| match r {
+            Err(EngineError::TooLong { field, .. }) => field,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(field(check(&doc, "scenario")), "scenario.sim.duration_s");
+        doc["sim"]["duration_s"] = json!(20.0);
+        doc["sim"]["control_period_s"] = json!(1e-4);
+        assert_eq!(field(check(&doc, "")), "sim.control_period_s");
+        doc["sim"]["control_period_s"] = json!(1e-3);
+        doc["sim"]["duration_s"] = json!(50.0);
+        assert_eq!(field(check(&doc, "")), "sim.duration_s");
+        doc["sim"]["duration_s"] = json!(-1.0);
+        assert!(matches!(
+            check(&doc, "scenario"),
+            Err(EngineError::InvalidScenario { prefix, .. }) if prefix == "scenario"
+        ));
     }
 
     #[test]

@@ -34,6 +34,17 @@ pub fn require_msta(s: &Scenario) -> Result<(), SheetError> {
     }
 }
 
+/// Why a sheet could not be rendered.
+#[derive(Debug, Error)]
+pub enum RenderError {
+    /// The run of the program with the exported parameters failed.
+    #[error(transparent)]
+    Run(#[from] crate::engine::EngineError),
+    /// The sheet refused its input or the export asked for.
+    #[error(transparent)]
+    Sheet(#[from] sheet::SheetError),
+}
+
 /// Run the program with the current parameters and render the sheet.
 pub fn render(
     scenario: &Scenario,
@@ -41,20 +52,17 @@ pub fn render(
     calibration: Option<sheet::Calibration>,
     format: Format,
     export: ExportOptions,
-) -> Result<String, String> {
+) -> Result<String, RenderError> {
     let every = scenario.sim.steps().div_ceil(MAX_TRACE).max(1);
     let options = RunOptions {
         trace_every: every,
         max_samples: MAX_TRACE + 1,
     };
     let run = crate::engine::run_cancellable(scenario, &options)?;
-    let input =
-        sheet::sheet_input(scenario, &run.metrics, &run.trace, ctx).map_err(|e| e.to_string())?;
-    let sheet = Sheet::new(input)
-        .map_err(|e| e.to_string())?
-        .with_calibration(calibration);
+    let input = sheet::sheet_input(scenario, &run.metrics, &run.trace, ctx)?;
+    let sheet = Sheet::new(input)?.with_calibration(calibration);
     if let Some(e) = sheet.export_error(format, export) {
-        return Err(e.to_string());
+        return Err(e.into());
     }
     Ok(sheet.render_with(format, export))
 }

@@ -60,7 +60,7 @@ pub struct BodeView {
 
 /// Two passes: the first designs the benchmark PI, the second evaluates the
 /// loop with it (a non-linear session controller has no loop of its own).
-fn bode_of(sc: &Scenario, points: usize) -> Result<BodeView, String> {
+fn bode_of(sc: &Scenario, points: usize) -> Result<BodeView, crate::engine::EngineError> {
     let req = |controller, bode_points| AnalysisRequest {
         plant: &sc.plant,
         controller,
@@ -68,9 +68,9 @@ fn bode_of(sc: &Scenario, points: usize) -> Result<BodeView, String> {
         control_period_s: sc.sim.control_period_s,
         bode_points,
     };
-    let first = analyze(&req(&sc.controller, 0)).map_err(|e| e.to_string())?;
+    let first = analyze(&req(&sc.controller, 0))?;
     let pi = first.benchmark_pi.pi_config();
-    let report = analyze(&req(&pi, points)).map_err(|e| e.to_string())?;
+    let report = analyze(&req(&pi, points))?;
     Ok(BodeView {
         critical_position_m: report.critical_position_m,
         controller: pi,

@@ -108,14 +108,7 @@ impl ApiError {
     }
 }
 
-/// `prefix` + `.` + `path`, without dangling dots.
-pub fn join_path(prefix: &str, path: &str) -> String {
-    match (prefix.is_empty(), path.is_empty()) {
-        (true, _) => path.to_string(),
-        (false, true) => prefix.to_string(),
-        (false, false) => format!("{prefix}.{path}"),
-    }
-}
+pub use crate::engine::join_path;
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
@@ -176,6 +169,41 @@ impl From<crate::sessions::SessionError> for ApiError {
             E::AxisEditedSinceCalibration => Self::conflict("axis_changed", message),
             E::NoCalibration => Self::conflict("no_calibration", message),
             E::Store(e) => e.into(),
+        }
+    }
+}
+
+/// The one place batch-run and analysis failures become HTTP answers
+/// (`crate::engine::EngineError`).
+impl From<crate::engine::EngineError> for ApiError {
+    fn from(e: crate::engine::EngineError) -> Self {
+        use crate::engine::EngineError as E;
+        match e {
+            E::InvalidScenario { error, prefix } => Self::scenario(error, &prefix),
+            E::TooLong { field, message } => {
+                Self::unprocessable("limit_exceeded", message).field(field)
+            }
+            E::Simulation(_) | E::Analysis(_) => {
+                Self::unprocessable("simulation_failed", e.to_string())
+            }
+            // The client went away (nobody reads this) or the server shuts down.
+            E::Cancelled => Self::unavailable(CANCELLED_BY_SHUTDOWN),
+        }
+    }
+}
+
+/// The answer to a request whose run the shutdown stopped.
+pub const CANCELLED_BY_SHUTDOWN: &str = "the server is shutting down; the run was cancelled";
+
+/// A sheet that could not be made: its run failed, or the sheet refused
+/// the export (answered as the run's failures were before issue #16).
+impl From<crate::sheet::RenderError> for ApiError {
+    fn from(e: crate::sheet::RenderError) -> Self {
+        match e {
+            crate::sheet::RenderError::Run(e) => e.into(),
+            crate::sheet::RenderError::Sheet(e) => {
+                Self::unprocessable("simulation_failed", e.to_string())
+            }
         }
     }
 }
@@ -338,6 +366,64 @@ mod tests {
             assert_eq!(a.body.field.as_deref(), field, "{shown}");
             assert!(!a.body.message.is_empty(), "{shown}");
         }
+    }
+
+    /// Batch-run failures answer as `batch` answered their strings before
+    /// they had a type (422 `simulation_failed`; the limits' 422
+    /// `limit_exceeded` naming the field), except a cancelled run: 503
+    /// with Retry-After (the shutdown stopped it), not 422.
+    #[test]
+    fn engine_errors_keep_their_status_code_and_field() {
+        use crate::engine::EngineError as E;
+        let sim = sim_core::SimError::Diverged {
+            t_s: 1.5,
+            what: "x_P".into(),
+        };
+        let cases: Vec<(E, u16, &str, Option<&str>)> = vec![
+            (
+                E::InvalidScenario {
+                    error: sim_core::ScenarioError::new("sim.duration_s", "must be > 0"),
+                    prefix: "scenario".into(),
+                },
+                422,
+                "invalid_scenario",
+                Some("scenario.sim.duration_s"),
+            ),
+            (
+                E::TooLong {
+                    field: "sim.duration_s".into(),
+                    message: "too long".into(),
+                },
+                422,
+                "limit_exceeded",
+                Some("sim.duration_s"),
+            ),
+            (sim.clone().into(), 422, "simulation_failed", None),
+            (
+                E::Analysis(sim_core::linear::LinearError::Infeasible("load".into())),
+                422,
+                "simulation_failed",
+                None,
+            ),
+            (
+                sim_core::SimError::Cancelled { t_s: 0.1 }.into(),
+                503,
+                "unavailable",
+                None,
+            ),
+        ];
+        for (e, status, code, field) in cases {
+            let shown = format!("{e:?}");
+            let a = ApiError::from(e);
+            assert_eq!(a.status.as_u16(), status, "{shown}");
+            assert_eq!(a.body.code, code, "{shown}");
+            assert_eq!(a.body.field.as_deref(), field, "{shown}");
+        }
+        // The simulation's own message, as before.
+        let a = ApiError::from(E::from(sim.clone()));
+        assert_eq!(a.body.message, sim.to_string());
+        let a = ApiError::from(E::Cancelled);
+        assert_eq!(a.retry_after_s, Some(1));
     }
 
     #[test]

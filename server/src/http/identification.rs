@@ -107,7 +107,7 @@ pub async fn compare(
         "measurement",
     )?;
     let cmp = batch(&state, move || {
-        replay::compare(&scenario, &trace).map_err(|e| e.to_string())
+        replay::compare(&scenario, &trace).map_err(crate::engine::EngineError::from)
     })
     .await?;
     let max = q.max_points.unwrap_or(DEFAULT_POINTS).clamp(2, MAX_POINTS);

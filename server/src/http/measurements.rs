@@ -186,7 +186,7 @@ async fn parse(
     options: ImportOptions,
 ) -> Result<trace_import::Imported, ApiError> {
     let result = batch(state, move || {
-        Ok(trace_import::import(&body, &options, &mut |_| {}))
+        Ok::<_, crate::engine::EngineError>(trace_import::import(&body, &options, &mut |_| {}))
     })
     .await?;
     result.map_err(import_error)

@@ -107,7 +107,8 @@ pub async fn case_trace(
     let ev = ScenarioEval::new(&scenario).with_learning_passes(o.learning_passes);
     let c = controller.clone();
     let run = batch(&state, move || {
-        ev.traced(&plant, &c, points).map_err(|e| e.to_string())
+        ev.traced(&plant, &c, points)
+            .map_err(crate::engine::EngineError::from)
     })
     .await?;
     Ok(Json(CaseTrace {

@@ -103,54 +103,24 @@ fn wants_csv(format: Option<&str>, headers: &HeaderMap) -> Result<bool, ApiError
     }
 }
 
-/// Validate a scenario and enforce the batch cost model: --max-sim-duration-s
-/// and --max-sim-steps (the run costs one controller + plant step per
-/// control period, so duration ÷ period is its CPU time to a constant).
+/// Validate a scenario and enforce the batch cost model (--max-sim-duration-s,
+/// --max-sim-steps: `engine::validate_for_batch`).
 pub fn validated_for_batch(
     state: &AppState,
     doc: &Value,
     prefix: &str,
 ) -> Result<Scenario, ApiError> {
-    let sc = engine::validate(doc, state.resolver.as_ref())
-        .map_err(|e| ApiError::scenario(e, prefix))?;
     let limits = &state.config.limits;
-    let max = limits.max_sim_duration_s;
-    if sc.sim.duration_s > max {
-        let field = super::error::join_path(prefix, "sim.duration_s");
-        return Err(ApiError::unprocessable(
-            "limit_exceeded",
-            format!("sim.duration_s exceeds the server limit of {max} s (--max-sim-duration-s)"),
-        )
-        .field(field));
-    }
-    check_cost(&sc, limits.max_sim_steps, prefix)?;
-    Ok(sc)
-}
-
-/// The seed's control period (1 kHz, SPEC §3.7): a shorter one is what
-/// makes a run unusually expensive, so the error names it.
-const SEED_CONTROL_PERIOD_S: f64 = 1e-3;
-
-fn check_cost(sc: &Scenario, max_steps: usize, prefix: &str) -> Result<(), ApiError> {
-    let steps = sc.sim.steps();
-    if steps <= max_steps {
-        return Ok(());
-    }
-    let (period, duration) = (sc.sim.control_period_s, sc.sim.duration_s);
-    let blame = if period < SEED_CONTROL_PERIOD_S {
-        "sim.control_period_s"
-    } else {
-        "sim.duration_s"
+    let limits = engine::BatchLimits {
+        max_duration_s: limits.max_sim_duration_s,
+        max_steps: limits.max_sim_steps,
     };
-    Err(ApiError::unprocessable(
-        "limit_exceeded",
-        format!(
-            "the run needs {steps} control periods (sim.duration_s {duration} s ÷ \
-             sim.control_period_s {period} s); the server allows {max_steps} \
-             (--max-sim-steps): lengthen the period or shorten the run"
-        ),
-    )
-    .field(super::error::join_path(prefix, blame)))
+    Ok(engine::validate_for_batch(
+        doc,
+        state.resolver.as_ref(),
+        limits,
+        prefix,
+    )?)
 }
 
 fn trace_decimation(state: &AppState, sc: &Scenario, asked: Option<usize>) -> usize {
@@ -160,11 +130,14 @@ fn trace_decimation(state: &AppState, sc: &Scenario, asked: Option<usize>) -> us
     asked.unwrap_or(1).max(needed).max(1)
 }
 
-/// Run CPU-bound work on the blocking pool under the batch semaphore.
-pub async fn batch<T, F>(state: &AppState, f: F) -> Result<T, ApiError>
+/// Run CPU-bound work on the blocking pool under the batch semaphore; its
+/// error is answered as `http/error.rs` maps it.
+pub async fn batch<T, E, F>(state: &AppState, f: F) -> Result<T, ApiError>
 where
     T: Send + 'static,
-    F: FnOnce() -> Result<T, String> + Send + 'static,
+    E: Send + 'static,
+    ApiError: From<E>,
+    F: FnOnce() -> Result<T, E> + Send + 'static,
 {
     let permit = state.batch.clone().try_acquire_owned().map_err(|_| {
         ApiError::too_busy("all batch-run slots are busy (--max-batch); retry shortly")
@@ -183,10 +156,10 @@ where
         out = work => out.map_err(ApiError::internal)?,
         _ = shutdown.wait_for(|s| *s) => {
             flag.store(true, Ordering::Relaxed);
-            return Err(ApiError::unavailable("the server is shutting down; the run was cancelled"));
+            return Err(ApiError::unavailable(super::error::CANCELLED_BY_SHUTDOWN));
         }
     };
-    out.map_err(|e| ApiError::unprocessable("simulation_failed", e))
+    Ok(out?)
 }
 
 /// The trace as the CLI's `--trace x.csv` writes it (`trace_out`: the
