@@ -19,8 +19,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use serde::Serialize;
-use serde_json::{Value, json};
-use sim_core::tuning::Progress;
+use sim_core::tuning::{Progress, ProgressSnapshot};
+use sim_core::{ScenarioError, SimError};
 use thiserror::Error;
 use utoipa::ToSchema;
 
@@ -39,8 +39,62 @@ pub enum SpawnError {
     ShuttingDown,
 }
 
-/// The `error` of a job cancelled before or while its work ran.
-pub const CANCELLED: &str = "cancelled";
+/// Why a job ended without a result: a cancelled job's state is
+/// `cancelled`, any other's `failed` with this as its `error` (the text is
+/// what the job reported before it had a type).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum JobError {
+    /// Cancelled before or while its work ran (DELETE, the session deleted,
+    /// shutdown).
+    #[error("cancelled")]
+    Cancelled,
+    /// An option found out of range while the job ran (a grid, a value).
+    #[error(transparent)]
+    Invalid(ScenarioError),
+    /// A simulation failed (an identification's runs).
+    #[error(transparent)]
+    Simulation(SimError),
+    /// A run of a tuning evaluation failed (sim-core's tuning reports a
+    /// failed run of its grid as text).
+    #[error("{0}")]
+    Run(String),
+    /// The measurement was refused, or could not be stored.
+    #[error("{0}")]
+    Import(String),
+    #[error("the session was deleted while the job ran")]
+    SessionDeleted,
+    #[error("the result could not be logged: {0}")]
+    NotLogged(String),
+    #[error("the logged identification was not found")]
+    LoggedResultMissing,
+    #[error("the {0} job panicked")]
+    Panicked(&'static str),
+}
+
+impl From<SimError> for JobError {
+    fn from(e: SimError) -> Self {
+        match e {
+            SimError::Cancelled { .. } => Self::Cancelled,
+            other => Self::Simulation(other),
+        }
+    }
+}
+
+impl From<sim_core::tuning::SweepError> for JobError {
+    fn from(e: sim_core::tuning::SweepError) -> Self {
+        use sim_core::tuning::SweepError as E;
+        match e {
+            E::Invalid(e) => Self::Invalid(e),
+            E::Cancelled(_) => Self::Cancelled,
+        }
+    }
+}
+
+impl From<ScenarioError> for JobError {
+    fn from(e: ScenarioError) -> Self {
+        Self::Invalid(e)
+    }
+}
 
 /// Take a batch slot, register a `kind` job and run `work` on the blocking
 /// pool; `after` (given the job id and the work's value) runs before the
@@ -57,9 +111,9 @@ pub fn spawn<T, W, A, F>(
 ) -> Result<JobStatus, SpawnError>
 where
     T: Send + 'static,
-    W: FnOnce(&Progress) -> Result<T, String> + Send + 'static,
+    W: FnOnce(&Progress) -> Result<T, JobError> + Send + 'static,
     A: FnOnce(String, T) -> F + Send + 'static,
-    F: Future<Output = Result<Value, String>> + Send,
+    F: Future<Output = Result<JobResult, JobError>> + Send,
 {
     let permit = state
         .batch
@@ -77,7 +131,7 @@ where
         let ran = tokio::task::spawn_blocking(move || {
             let out = work(&worker.progress);
             if worker.progress.is_cancelled() {
-                return Err(CANCELLED.to_string());
+                return Err(JobError::Cancelled);
             }
             out
         })
@@ -85,7 +139,7 @@ where
         let out = match ran {
             Ok(Ok(v)) => after(id, v).await,
             Ok(Err(e)) => Err(e),
-            Err(_) => Err(format!("the {kind} job panicked")),
+            Err(_) => Err(JobError::Panicked(kind)),
         };
         job.finish(out);
     });
@@ -104,21 +158,19 @@ pub struct JobStatus {
     /// `running`, `done`, `cancelled` or `failed`.
     pub state: String,
     /// `{done, total, fraction, cancelled}` in simulation runs.
-    #[schema(value_type = sim_core::tuning::ProgressSnapshot)]
-    pub progress: Value,
+    pub progress: ProgressSnapshot,
     /// The result (when `done`): a sweep with its recommendation, a
     /// commissioning report, a robustness report, an identification or an
     /// imported measurement.
-    #[schema(value_type = Option<JobResult>)]
-    pub result: Option<Value>,
+    pub result: Option<JobResult>,
     /// Why it failed (when `failed`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
 }
 
-/// A finished job's `result` by its `job`: the schema of
-/// [`JobStatus::result`] (the value is built where the job runs).
-#[derive(Debug, Serialize, ToSchema)]
+/// A finished job's `result` by its `job`, typed until it is serialised
+/// in the job's status (untagged: the `job` beside it says which).
+#[derive(Debug, Clone, Serialize, ToSchema)]
 #[serde(untagged)]
 pub enum JobResult {
     Sweep(Box<crate::log::SweepOutcome>),
@@ -129,7 +181,7 @@ pub enum JobResult {
 }
 
 /// A commissioning job's result.
-#[derive(Debug, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct CommissionResult {
     pub report: sim_core::tuning::CommissioningReport,
     /// Where the PI benchmark came from (`scenario` or `linear_design`);
@@ -142,7 +194,7 @@ pub struct Job {
     kind: &'static str,
     session_id: Option<String>,
     pub progress: Progress,
-    outcome: Mutex<Option<Result<Value, String>>>,
+    outcome: Mutex<Option<Result<JobResult, JobError>>>,
 }
 
 impl Job {
@@ -155,13 +207,13 @@ impl Job {
         })
     }
 
-    fn outcome(&self) -> MutexGuard<'_, Option<Result<Value, String>>> {
+    fn outcome(&self) -> MutexGuard<'_, Option<Result<JobResult, JobError>>> {
         // A panic while holding this lock cannot leave a half-written value.
         self.outcome.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     /// Record the outcome; the job is finished from now on.
-    pub fn finish(&self, out: Result<Value, String>) {
+    pub fn finish(&self, out: Result<JobResult, JobError>) {
         *self.outcome() = Some(out);
     }
 
@@ -175,15 +227,16 @@ impl Job {
         let (state, result, error) = match self.outcome().clone() {
             None => ("running", None, None),
             Some(Ok(v)) => ("done", Some(v), None),
+            Some(Err(JobError::Cancelled)) => ("cancelled", None, None),
             Some(Err(_)) if snap.cancelled => ("cancelled", None, None),
-            Some(Err(e)) => ("failed", None, Some(e)),
+            Some(Err(e)) => ("failed", None, Some(e.to_string())),
         };
         JobStatus {
             id: id.into(),
             job: self.kind.into(),
             session_id: self.session_id.clone(),
             state: state.into(),
-            progress: json!(snap),
+            progress: snap,
             result,
             error,
         }
@@ -291,6 +344,14 @@ impl JobRegistry {
 mod tests {
     use super::*;
 
+    /// A finished robustness check of nothing.
+    fn result() -> JobResult {
+        JobResult::Robustness(Box::new(sim_core::tuning::RobustnessReport {
+            options: Default::default(),
+            controllers: vec![],
+        }))
+    }
+
     #[test]
     fn a_full_table_forgets_the_oldest_finished_job() {
         let reg = JobRegistry::new(2);
@@ -303,8 +364,8 @@ mod tests {
             reg.register(Job::new("sweep", None)),
             Err(SpawnError::TableFull)
         );
-        b.finish(Ok(json!(1)));
-        a.finish(Ok(json!(2)));
+        b.finish(Ok(result()));
+        a.finish(Ok(result()));
         let idc = reg.register(Job::new("sweep", None)).unwrap();
         assert!(reg.find(&ida).is_none(), "a was registered first");
         assert!(reg.find(&idb).is_some());
@@ -317,15 +378,29 @@ mod tests {
         let job = Job::new("robustness", Some("s1".into()));
         assert_eq!(job.status("j").state, "running");
         job.progress.cancel();
-        job.finish(Err("cancelled".into()));
-        assert_eq!(job.status("j").state, "cancelled");
+        job.finish(Err(JobError::Run("a run stopped early".into())));
+        assert_eq!(
+            job.status("j").state,
+            "cancelled",
+            "cancelled, whatever it returned"
+        );
         let failed = Job::new("sweep", None);
-        failed.finish(Err("diverged".into()));
+        let diverged = SimError::Diverged {
+            t_s: 2.0,
+            what: "x_P".into(),
+        };
+        failed.finish(Err(diverged.clone().into()));
         let s = failed.status("k");
         assert_eq!(
-            (s.state.as_str(), s.error.as_deref()),
-            ("failed", Some("diverged"))
+            (s.state.as_str(), s.error),
+            ("failed", Some(diverged.to_string()))
         );
+        let done = Job::new("robustness", None);
+        done.finish(Ok(result()));
+        let v = serde_json::to_value(done.status("d")).unwrap();
+        assert_eq!(v["state"], "done");
+        assert_eq!(v["result"]["controllers"], serde_json::json!([]));
+        assert!(v.get("error").is_none());
     }
 
     #[test]

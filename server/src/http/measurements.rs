@@ -18,7 +18,7 @@ use utoipa::{IntoParams, ToSchema};
 use super::error::{ApiError, ErrorBody};
 use super::extract::{ApiBytes, ApiPath, ApiQuery};
 use super::simulate::batch;
-use crate::jobs::JobStatus;
+use crate::jobs::{JobError, JobResult, JobStatus};
 use crate::log::{self, LogEvent};
 use crate::sessions;
 use crate::state::AppState;
@@ -151,7 +151,7 @@ pub async fn create_job(
             progress.advance(p.bytes_read.saturating_sub(seen));
             seen = seen.max(p.bytes_read);
         })
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| JobError::Import(e.to_string()))?;
         progress.advance(body.len().saturating_sub(seen));
         Ok(imported)
     };
@@ -160,8 +160,10 @@ pub async fn create_job(
     let after = move |_job: String, imported: trace_import::Imported| async move {
         let info = store(&st, &sid, name, map, imported)
             .await
-            .map_err(|e| e.body.message)?;
-        serde_json::to_value(ImportedView { measurement: info }).map_err(|e| e.to_string())
+            .map_err(|e| JobError::Import(e.body.message))?;
+        Ok(JobResult::Import(Box::new(ImportedView {
+            measurement: info,
+        })))
     };
     let status = crate::jobs::spawn(&state, "import", Some(id), work, after)?;
     Ok(super::tuning::accepted(status))

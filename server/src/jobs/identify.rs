@@ -7,20 +7,20 @@
 
 use serde::Serialize;
 use serde_json::Value;
+use sim_core::Scenario;
 use sim_core::identify::{Identification, IdentifyOptions, document, identify_with_progress};
 use sim_core::measured::MeasuredTrace;
 use sim_core::tuning::Progress;
-use sim_core::{Scenario, SimError};
 use utoipa::ToSchema;
 
-use super::{CANCELLED, JobStatus, SpawnError};
+use super::{JobError, JobResult, JobStatus, SpawnError};
 use crate::calibration::{self, MeasurementRef};
 use crate::log::{LogEvent, LogKind};
 use crate::state::AppState;
 use crate::store::{LogOrder, SessionRecord, Store};
 
 /// The result of a finished identification job (`result` of its status).
-#[derive(Debug, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct IdentificationResult {
     /// Estimates with 1σ and identifiability, fits before/after, termination.
     pub identification: Identification,
@@ -58,12 +58,7 @@ pub fn start(
     } = traces;
     let doc = rec.scenario.clone();
     let work = move |progress: &Progress| {
-        let id = identify_with_progress(&scenario, &fit, &held, &options, progress).map_err(
-            |e| match e {
-                SimError::Cancelled { .. } => CANCELLED.to_string(),
-                other => other.to_string(),
-            },
-        )?;
+        let id = identify_with_progress(&scenario, &fit, &held, &options, progress)?;
         let after = if id.converged {
             document::calibrated_document(&doc, &id)
         } else {
@@ -100,8 +95,9 @@ async fn log_identification(
     out: Fitted,
     fit: Vec<MeasurementRef>,
     held: Vec<MeasurementRef>,
-) -> Result<Value, String> {
-    let identification = serde_json::to_value(&out.identification).map_err(|e| e.to_string())?;
+) -> Result<JobResult, JobError> {
+    let identification = serde_json::to_value(&out.identification)
+        .map_err(|e| JobError::NotLogged(e.to_string()))?;
     let entry = calibration::identification_entry(
         &job_id,
         &identification,
@@ -115,8 +111,8 @@ async fn log_identification(
         .await
     {
         Ok(true) => {}
-        Ok(false) => return Err("the session was deleted while the job ran".into()),
-        Err(e) => return Err(format!("the result could not be logged: {e}")),
+        Ok(false) => return Err(JobError::SessionDeleted),
+        Err(e) => return Err(JobError::NotLogged(e.to_string())),
     }
     let recent = store
         .read_log(
@@ -127,12 +123,12 @@ async fn log_identification(
             LogOrder::NewestFirst,
         )
         .await
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| JobError::NotLogged(e.to_string()))?;
     let seq = recent
         .iter()
         .find(|e| matches!(&e.event, LogEvent::Identification(d) if d.job == job_id))
         .map(|e| e.seq)
-        .ok_or("the logged identification was not found")?;
+        .ok_or(JobError::LoggedResultMissing)?;
     let result = IdentificationResult {
         identification: out.identification,
         log_seq: seq,
@@ -140,5 +136,5 @@ async fn log_identification(
         holdout: held,
         calibrated_axis: out.axis_after,
     };
-    serde_json::to_value(&result).map_err(|e| e.to_string())
+    Ok(JobResult::Identify(Box::new(result)))
 }

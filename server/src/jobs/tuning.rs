@@ -5,20 +5,19 @@
 //! steps 2–4 and verify) and its result is logged (`tuning_sweep`,
 //! `robustness`) before the job reports `done`.
 
-use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
+use serde::Deserialize;
+use serde_json::Value;
 use sim_core::Scenario;
 use sim_core::control::ControllerConfig;
 use sim_core::tuning::{
     CommissionOptions, Criteria, GridSpec, MstaParams, PointMetrics, Progress, RobustnessOptions,
-    RobustnessReport, ScenarioEval, Step, SweepError, SweepPlants, Targets, benchmark_for,
-    commission_scenario, delta_grid, gamma_bar_grid, judged_sweep, robustness_check, window_grid,
-    worst_over,
+    ScenarioEval, Step, SweepPlants, Targets, benchmark_for, commission_scenario, delta_grid,
+    gamma_bar_grid, judged_sweep, robustness_check, window_grid, worst_over,
 };
 use thiserror::Error;
 use utoipa::ToSchema;
 
-use super::{JobStatus, SpawnError};
+use super::{CommissionResult, JobError, JobResult, JobStatus, SpawnError};
 use crate::log::{self, LogEvent, SweepOutcome};
 use crate::state::AppState;
 use crate::store::SessionRecord;
@@ -154,38 +153,20 @@ struct SessionLog {
 impl SessionLog {
     /// The log entry for a finished job's result (sessions run only sweeps
     /// and robustness checks: commission is refused before it starts).
-    fn entry(&self, outcome: &Outcome) -> Option<LogEvent> {
+    fn entry(&self, outcome: &JobResult) -> Option<LogEvent> {
         let controller = self.controller.clone();
         match outcome {
-            Outcome::Sweep(o) => Some(LogEvent::TuningSweep(Box::new(log::TuningSweep {
+            JobResult::Sweep(o) => Some(LogEvent::TuningSweep(Box::new(log::TuningSweep {
                 outcome: (**o).clone(),
                 controller,
             }))),
-            Outcome::Robustness(r) => {
+            JobResult::Robustness(r) => {
                 Some(LogEvent::Robustness(Box::new(log::RobustnessChecked {
-                    report: r.clone(),
+                    report: (**r).clone(),
                     controller,
                 })))
             }
-            Outcome::Commission(_) => None,
-        }
-    }
-}
-
-/// What a job computed, typed until it is logged and reported.
-enum Outcome {
-    Sweep(Box<SweepOutcome>),
-    Commission(Value),
-    Robustness(RobustnessReport),
-}
-
-impl Outcome {
-    /// The job status's `result`.
-    fn to_value(&self) -> Result<Value, String> {
-        match self {
-            Self::Sweep(o) => to_value(o),
-            Self::Commission(v) => Ok(v.clone()),
-            Self::Robustness(r) => to_value(r),
+            JobResult::Commission(_) | JobResult::Identify(_) | JobResult::Import(_) => None,
         }
     }
 }
@@ -203,8 +184,7 @@ fn run(
     let session_id = log.as_ref().map(|l| l.session_id.clone());
     let work = move |progress: &Progress| execute(req, &scenario, progress);
     let store = state.store.clone();
-    let after = move |_job: String, outcome: Outcome| async move {
-        let out = outcome.to_value()?;
+    let after = move |_job: String, outcome: JobResult| async move {
         if let Some(log) = &log
             && let Some(entry) = log.entry(&outcome)
         {
@@ -213,11 +193,11 @@ fn run(
                 .await
             {
                 Ok(true) => {}
-                Ok(false) => return Err("the session was deleted while the job ran".into()),
-                Err(e) => return Err(format!("the result could not be logged: {e}")),
+                Ok(false) => return Err(JobError::SessionDeleted),
+                Err(e) => return Err(JobError::NotLogged(e.to_string())),
             }
         }
-        Ok(out)
+        Ok(outcome)
     };
     Ok(super::spawn(state, kind, session_id, work, after)?)
 }
@@ -274,18 +254,14 @@ fn check_values(step: Step, values: Option<&[f64]>) -> Result<(), sim_core::Scen
     Ok(())
 }
 
-fn to_value<T: Serialize>(v: &T) -> Result<Value, String> {
-    serde_json::to_value(v).map_err(|e| e.to_string())
-}
-
-fn sweep_error(e: SweepError) -> String {
-    e.to_string()
-}
-
-fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<Outcome, String> {
+fn execute(
+    req: JobRequest,
+    scenario: &Scenario,
+    progress: &Progress,
+) -> Result<JobResult, JobError> {
     match req {
         JobRequest::Sweep(job) => {
-            run_sweep(scenario, job, progress).map(|o| Outcome::Sweep(Box::new(o)))
+            run_sweep(scenario, job, progress).map(|o| JobResult::Sweep(Box::new(o)))
         }
         JobRequest::Commission { options, .. } => {
             let bench = benchmark_for(scenario);
@@ -294,11 +270,11 @@ fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<
                 bench.as_ref().map(|b| &b.controller),
                 &options,
                 progress,
-            )
-            .map_err(sweep_error)?;
-            Ok(Outcome::Commission(
-                json!({ "report": to_value(&r)?, "benchmark_source": bench.map(|b| b.source) }),
-            ))
+            )?;
+            Ok(JobResult::Commission(Box::new(CommissionResult {
+                report: r,
+                benchmark_source: bench.map(|b| b.source),
+            })))
         }
         JobRequest::Robustness {
             options, benchmark, ..
@@ -317,9 +293,8 @@ fn execute(req: JobRequest, scenario: &Scenario, progress: &Progress) -> Result<
                 list.push(("pi_benchmark".to_string(), b.controller));
             }
             let eval = |p: &sim_core::PlantParams, c: &ControllerConfig| ev.run(p, c);
-            let r = robustness_check(&scenario.plant, &list, &options, &eval, progress)
-                .map_err(sweep_error)?;
-            Ok(Outcome::Robustness(r))
+            let r = robustness_check(&scenario.plant, &list, &options, &eval, progress)?;
+            Ok(JobResult::Robustness(Box::new(r)))
         }
     }
 }
@@ -352,7 +327,7 @@ fn run_sweep(
     scenario: &Scenario,
     job: SweepJob,
     progress: &Progress,
-) -> Result<SweepOutcome, String> {
+) -> Result<SweepOutcome, JobError> {
     let ev = ScenarioEval::new(scenario).cancelled_by(progress);
     let plants = job.plants.plants(&scenario.plant);
     let on_plants = |p: &sim_core::PlantParams, c: &ControllerConfig| ev.run(p, c);
@@ -376,8 +351,7 @@ fn run_sweep(
         &job.criteria,
         &on_plants,
         progress,
-    )
-    .map_err(sweep_error)?;
+    )?;
     Ok(SweepOutcome {
         sweep: j.sweep,
         recommendation: j.recommendation,
@@ -396,13 +370,14 @@ fn default_values(
     scenario: &Scenario,
     eval: &dyn Fn(&ControllerConfig) -> Result<PointMetrics, String>,
     progress: &Progress,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, JobError> {
     match step {
-        Step::GammaBar => gamma_bar_grid(&GridSpec::GAMMA_BAR).map_err(|e| e.to_string()),
-        Step::Delta => delta_grid(&GridSpec::DELTA).map_err(|e| e.to_string()),
+        Step::GammaBar => Ok(gamma_bar_grid(&GridSpec::GAMMA_BAR)?),
+        Step::Delta => Ok(delta_grid(&GridSpec::DELTA)?),
         Step::IntegralWindow => {
             progress.add_total(1);
-            let m = eval(&base.with(Step::IntegralWindow, 0.0).to_config())?;
+            let m =
+                eval(&base.with(Step::IntegralWindow, 0.0).to_config()).map_err(JobError::Run)?;
             progress.tick();
             let floor = scenario.plant.sensors.position_resolution_m;
             Ok(window_grid(m.steady_state_error_m, floor))
@@ -414,7 +389,7 @@ fn default_values(
 #[cfg(test)]
 pub(crate) fn sweep_for_tests(scenario: &Scenario, values: &[f64]) -> SweepOutcome {
     match execute(sweep(Step::GammaBar, values), scenario, &Progress::new()) {
-        Ok(Outcome::Sweep(o)) => *o,
+        Ok(JobResult::Sweep(o)) => *o,
         _ => panic!("a sweep"),
     }
 }
@@ -450,7 +425,7 @@ mod tests {
             &scenario(),
             &progress,
         )
-        .and_then(|o| o.to_value())
+        .map(|o| serde_json::to_value(o).unwrap())
         .expect("runs");
         assert_eq!(v["sweep"]["points"].as_array().unwrap().len(), 3);
         assert!(
@@ -467,8 +442,8 @@ mod tests {
         let job = Job::new("sweep", None);
         job.progress.cancel();
         let req = sweep(Step::Delta, &[100.0, 8.0]);
-        let out = execute(req, &scenario(), &job.progress).and_then(|o| o.to_value());
-        assert!(out.is_err());
+        let out = execute(req, &scenario(), &job.progress);
+        assert_eq!(out.as_ref().err(), Some(&JobError::Cancelled));
         job.finish(out);
         assert_eq!(job.status("j").state, "cancelled");
     }

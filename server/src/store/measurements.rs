@@ -28,7 +28,7 @@ pub struct MeasurementInfo {
 
 /// Answer of a successful import (`POST …/measurements`, and the result of
 /// an import job).
-#[derive(Debug, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct ImportedView {
     pub measurement: MeasurementInfo,
 }
