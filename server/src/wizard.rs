@@ -187,6 +187,50 @@ mod tests {
         assert!(arrival_controller(WizardStep::Step4, WizardStep::Step3, &c).is_none());
     }
 
+    /// The number `words` gives for `name` ("δ = 100, …" → 100).
+    fn stated(words: &str, name: &str) -> Option<f64> {
+        let rest = &words[words.find(&format!("{name} = "))? + name.len() + 3..];
+        let end = rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(rest.len());
+        rest[..end].parse().ok()
+    }
+
+    /// The review banner's words (`WizardStep::arrival_rule`, shown by
+    /// wizard.js) describe the rule this module installs: a step has words
+    /// exactly when arriving there from a later step changes the
+    /// controller, and they state the δ and δ_isw it sets or say it keeps
+    /// them.
+    #[test]
+    fn the_arrival_rules_words_match_the_rules() {
+        let c =
+            json!({"kind": "msta", "gamma_bar": 6.0, "delta": 4.6, "integral_window_m": 0.0002});
+        for s in WizardStep::ALL {
+            let installed = arrival_controller(s, WizardStep::Export, &c);
+            assert_eq!(installed.is_some(), s.arrival_rule().is_some(), "{s:?}");
+            let (Some(n), Some(words)) = (installed, s.arrival_rule()) else {
+                continue;
+            };
+            for (key, name) in [
+                ("delta", "δ"),
+                ("integral_window_m", "δ_isw"),
+                ("gamma_bar", "γ̄"),
+            ] {
+                let value = n[key].as_f64();
+                match stated(words, name) {
+                    Some(v) => assert_eq!(Some(v), value, "{s:?}: {words}"),
+                    None => {
+                        assert!(
+                            words.contains(name) && words.contains("kept"),
+                            "{s:?}: {words}"
+                        );
+                        assert_eq!(value, c[key].as_f64(), "{s:?}: {name} kept");
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn step1_is_blocked_by_a_program_the_valve_cannot_follow() {
         let c = json!({"kind": "pi"});

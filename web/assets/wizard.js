@@ -1309,22 +1309,22 @@
   }
 
   // ---------- looking back at an earlier step ----------
-  /** The rule each live step installs on arrival (server: wizard::arrival_controller). */
-  const STEP_RULES = { step2: "δ = 100 and δ_isw = 0, γ̄ kept", step3: "δ = 100, γ̄ and δ_isw kept" };
-
   /**
    * A tab to an earlier tuning step shows it for review only: its rule is
    * not in force (the session runs the later step's parameters), so its
    * knobs are locked until the engineer moves the wizard back here, which
-   * installs the step's rule (issue #11).
+   * installs the step's rule (issue #11). Which steps lock and the rule's
+   * words come with the page (data-review-lock, data-step-rule; Rust's
+   * WizardStep::locked_in_review and arrival_rule).
    */
   function reviewMode() {
-    if (!["step2", "step3", "step4"].includes(step)) return;
+    if (body.dataset.reviewLock !== "true") return;
+    const rule = body.dataset.stepRule;
     const banner = document.createElement("div");
     banner.className = "review-banner";
     banner.id = "review-banner";
     banner.innerHTML = `You are looking back at this step; the session is at <b>${esc(session.wizard_step)}</b> and runs ${esc(describeController(controller()))}. `
-      + `The knobs are locked because this step's rule${STEP_RULES[step] ? " (" + STEP_RULES[step] + ")" : ""} is not in force. `
+      + `The knobs are locked because this step's rule${rule ? " (" + esc(rule) + ")" : ""} is not in force. `
       + `<button type="button" id="retune-here">Re-tune from this step</button>`;
     const main = $("main");
     main.insertBefore(banner, main.firstChild);
@@ -1344,6 +1344,7 @@
   }
 
   // ---------- boot ----------
+  /** Each step's page script, by slug (web/tests/router.rs checks the keys are WizardStep's). */
   const INIT = { setup: initSetup, step1: initStep1, step2: initStep2, step3: initStep3, step4: initStep4, verify: initVerify, export: initExport };
   async function boot() {
     if (page === "index") return initIndex();
@@ -1357,6 +1358,7 @@
         location.replace(`/wizard/${sid}/${session.wizard_step}`);
         return;
       }
+      if (!INIT[step]) throw new Error(`no page script for step ${step}`);
       await INIT[step]();
       if (STEPS.indexOf(step) < STEPS.indexOf(session.wizard_step)) reviewMode();
       body.dataset.ready = "true";

@@ -28,9 +28,11 @@ pub struct IndexPage {
 pub struct WizardPage {
     pub version: &'static str,
     pub session_id: String,
-    pub step: &'static str,
+    pub step: WizardStep,
     /// Every step's slug in order, space-separated: the script's list.
     pub steps: String,
+    /// The step's rule in words for the review banner, `""` for none.
+    pub rule: &'static str,
     pub title: &'static str,
     pub nav: Vec<NavItem>,
     pub prev: Option<&'static str>,
@@ -85,8 +87,9 @@ fn page(session_id: String, step: &str) -> Option<WizardPage> {
     Some(WizardPage {
         version: env!("CARGO_PKG_VERSION"),
         session_id,
-        step: here.slug(),
+        step: here,
         steps: WizardStep::slugs().join(" "),
+        rule: here.arrival_rule().unwrap_or_default(),
         title: here.label(),
         nav,
         prev: here.prev().map(WizardStep::slug),

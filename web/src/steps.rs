@@ -1,7 +1,9 @@
 //! The wizard's steps (SPEC §1 four-step guide, §8) as one enum: the
-//! server's rules and step view, the pages' navigation and (through the
-//! page's `data-steps` attribute) `assets/wizard.js` all take the list, the
-//! order and the names from here.
+//! server's rules and step view, the pages' navigation, which step template
+//! a page includes (an exhaustive `match` in `wizard.html`) and, through the
+//! page's `data-steps`, `data-review-lock` and `data-step-rule` attributes,
+//! `assets/wizard.js` all take the list, the order, the names and the
+//! review rules from here.
 
 use serde::{Deserialize, Serialize};
 
@@ -64,6 +66,26 @@ impl WizardStep {
     /// Every slug in order.
     pub fn slugs() -> Vec<&'static str> {
         Self::ALL.iter().map(|s| s.slug()).collect()
+    }
+
+    /// Whether the step's knobs are locked when the engineer looks back at it
+    /// from a later step (issue #11): the tuning steps 2–4 each tune one
+    /// parameter under a rule of their own, which the later step has
+    /// replaced, so changing the knob there would tune against the wrong
+    /// controller. The page offers "Re-tune from this step" instead.
+    pub fn locked_in_review(self) -> bool {
+        matches!(self, Self::Step2 | Self::Step3 | Self::Step4)
+    }
+
+    /// The controller rule the step installs on arrival, in the words of the
+    /// review banner; `server::wizard::arrival_controller` is the rule
+    /// itself (SPEC §1 steps 2 and 3) and its test keeps the two in step.
+    pub fn arrival_rule(self) -> Option<&'static str> {
+        match self {
+            Self::Step2 => Some("δ = 100 and δ_isw = 0, γ̄ kept"),
+            Self::Step3 => Some("δ = 100, γ̄ and δ_isw kept"),
+            Self::Setup | Self::Step1 | Self::Step4 | Self::Verify | Self::Export => None,
+        }
     }
 
     /// Short navigation label.

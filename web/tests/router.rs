@@ -55,6 +55,46 @@ async fn index_and_every_step_render() {
     );
 }
 
+/// The review lock and the rule's words reach the script through the page
+/// (issue #16: wizard.js listed the locked steps and the rules itself).
+#[tokio::test]
+async fn each_step_page_carries_its_review_lock_and_rule() {
+    for s in web::steps::WizardStep::ALL {
+        let (_, _, body) = get(&format!("/wizard/s-1/{}", s.slug())).await;
+        let head = body.split("<header").next().expect("body tag first");
+        assert_eq!(
+            head.contains("data-review-lock=\"true\""),
+            s.locked_in_review(),
+            "{s:?}"
+        );
+        match s.arrival_rule() {
+            Some(rule) => assert!(
+                head.contains(&format!("data-step-rule=\"{rule}\"")),
+                "{s:?}: {head}"
+            ),
+            None => assert!(!head.contains("data-step-rule"), "{s:?}"),
+        }
+    }
+}
+
+/// The script's table of page scripts has one entry per step, by slug: a
+/// step added to the enum without its script fails here, not only in the
+/// browser.
+#[test]
+fn the_script_has_a_page_script_for_every_step_and_no_other() {
+    let js = include_str!("../assets/wizard.js");
+    let line = js
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("const INIT = {"))
+        .expect("wizard.js defines INIT on one line");
+    let entries = line.trim_end_matches(['}', ';', ' ']);
+    let keys: Vec<&str> = entries
+        .split(',')
+        .map(|e| e.split(':').next().unwrap_or("").trim())
+        .collect();
+    assert_eq!(keys, web::steps::WizardStep::slugs());
+}
+
 #[tokio::test]
 async fn unknown_steps_and_bad_ids_are_rejected() {
     assert_eq!(get("/wizard/s-1/step9").await.0, StatusCode::NOT_FOUND);
