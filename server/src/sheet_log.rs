@@ -154,15 +154,10 @@ fn log_lines(log: &SheetLog) -> Vec<LogEntry> {
 /// The catalogue entry of `axis.valve.catalog_id` with its sources, if any.
 fn catalog_valve(doc: &Value, cat: &valve_catalog::Catalog) -> Option<sheet::Component> {
     let id = doc.pointer("/axis/valve/catalog_id")?.as_str()?;
-    let detail = serde_json::to_value(cat.detail(id)?).ok()?;
-    let sources = detail
-        .get("sources")
-        .and_then(Value::as_array)
-        .cloned()
-        .unwrap_or_default();
+    let detail = cat.detail(id)?;
     Some(sheet::component_from_catalog(
-        detail.get("entry")?,
-        &sources,
+        &detail.valve.entry,
+        &detail.sources,
     ))
 }
 

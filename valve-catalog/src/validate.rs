@@ -288,89 +288,119 @@ fn validate_sources(e: &ValveEntry, known: &KnownSources) -> Result<(), CatalogE
 
 /// (field name, source, estimated, note) of every sourced value.
 pub fn sourced_fields(e: &ValveEntry) -> Vec<(String, String, bool, Option<String>)> {
-    let required = [
-        ("type_code", meta(&e.type_code)),
-        ("size", meta(&e.size)),
-        ("rated_flow_l_min", meta(&e.rated_flow_l_min)),
-        ("rated_dp_bar", meta(&e.rated_dp_bar)),
-        ("rated_dp_basis", meta(&e.rated_dp_basis)),
-        ("spool_symbol", meta(&e.spool_symbol)),
-        ("sigma", meta(&e.sigma)),
-        ("lap", meta(&e.lap)),
-        ("overlap_percent", meta(&e.overlap_percent)),
-        ("characteristic", meta(&e.characteristic)),
-        ("pilot", meta(&e.pilot)),
-        ("spool_feedback", meta(&e.spool_feedback)),
-    ];
-    required
+    cited_values(e)
         .into_iter()
-        .map(|(name, m)| (name, Some(m)))
-        .chain(optional_fields(e))
-        .filter_map(|(name, m)| {
-            m.map(|(source, estimated, note)| {
-                (
-                    name.to_string(),
-                    source.to_string(),
-                    estimated,
-                    note.cloned(),
-                )
-            })
+        .map(|c| {
+            (
+                c.field.to_string(),
+                c.source.to_string(),
+                c.estimated,
+                c.note.cloned(),
+            )
         })
         .collect()
 }
 
-/// (source, estimated, note) of one sourced value.
-type Meta<'a> = (&'a str, bool, Option<&'a String>);
-
-/// The optional sourced values, `None` where the entry has none.
-fn optional_fields(e: &ValveEntry) -> [(&'static str, Option<Meta<'_>>); 17] {
-    let fr = e.frequency_response.as_ref();
-    let md = e.model_dynamics.as_ref();
-    [
-        ("mounting", e.mounting.as_ref().map(meta)),
-        ("series", e.series.as_ref().map(meta)),
-        ("max_flow_l_min", e.max_flow_l_min.as_ref().map(meta)),
-        ("max_pressure_bar", e.max_pressure_bar.as_ref().map(meta)),
-        ("knee", e.knee.as_ref().map(meta)),
-        ("flow_table", e.flow_table.as_ref().map(meta)),
-        ("step_response_ms", e.step_response_ms.as_ref().map(meta)),
-        (
-            "hysteresis_percent",
-            e.hysteresis_percent.as_ref().map(meta),
-        ),
-        ("threshold_percent", e.threshold_percent.as_ref().map(meta)),
-        ("command_interface", e.command_interface.as_ref().map(meta)),
-        (
-            "frequency_response.phase_90_hz",
-            fr.and_then(|f| f.phase_90_hz.as_ref()).map(meta),
-        ),
-        (
-            "frequency_response.amplitude_3db_hz",
-            fr.and_then(|f| f.amplitude_3db_hz.as_ref()).map(meta),
-        ),
-        (
-            "model_dynamics.omega1_rad_s",
-            md.and_then(|m| m.omega1_rad_s.as_ref()).map(meta),
-        ),
-        (
-            "model_dynamics.omega2_rad_s",
-            md.and_then(|m| m.omega2_rad_s.as_ref()).map(meta),
-        ),
-        (
-            "model_dynamics.zeta",
-            md.and_then(|m| m.zeta.as_ref()).map(meta),
-        ),
-        (
-            "model_dynamics.slew_per_s",
-            md.and_then(|m| m.slew_per_s.as_ref()).map(meta),
-        ),
-        (
-            "model_dynamics.delay_s",
-            md.and_then(|m| m.delay_s.as_ref()).map(meta),
-        ),
-    ]
+/// One sourced value of an entry with its citation: what a parameter sheet
+/// prints of a catalogue valve (issue #16: read from the type, not from the
+/// entry's JSON by key name).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CitedValue<'a> {
+    /// Path of the field, unit suffix included (`model_dynamics.delay_s`).
+    pub field: &'static str,
+    pub value: CitedText,
+    /// Source id (`S4`, `seed`, `class`, `user`, …).
+    pub source: &'a str,
+    /// Table, page or ordering-code field within the source.
+    pub at: Option<&'a str>,
+    pub estimated: bool,
+    pub note: Option<&'a String>,
 }
 
-fn meta<T>(s: &Sourced<T>) -> Meta<'_> {
-    (s.source.as_str(), s.estimated, s.note.as_ref())
+/// A cited value: a number, or the data sheet's text (a code, a name, the
+/// `serde` name of a choice, a table as JSON).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CitedText {
+    Number(f64),
+    Text(String),
+}
+
+fn cite<'a, T: serde::Serialize>(field: &'static str, s: &'a Sourced<T>) -> CitedValue<'a> {
+    use serde_json::Value;
+    let value = match serde_json::to_value(&s.value) {
+        Ok(Value::Number(n)) => n
+            .as_f64()
+            .map_or_else(|| CitedText::Text(n.to_string()), CitedText::Number),
+        Ok(Value::String(t)) => CitedText::Text(t),
+        Ok(other) => CitedText::Text(other.to_string()),
+        // Plain data (numbers, strings, unit enums, arrays) always serialises.
+        Err(e) => CitedText::Text(e.to_string()),
+    };
+    CitedValue {
+        field,
+        value,
+        source: &s.source,
+        at: s.at.as_deref(),
+        estimated: s.estimated,
+        note: s.note.as_ref(),
+    }
+}
+
+/// Every sourced value of `e`: the required ones, then the optional ones
+/// the entry has.
+pub fn cited_values(e: &ValveEntry) -> Vec<CitedValue<'_>> {
+    let fr = e.frequency_response.as_ref();
+    let md = e.model_dynamics.as_ref();
+    let optional = [
+        e.mounting.as_ref().map(|s| cite("mounting", s)),
+        e.series.as_ref().map(|s| cite("series", s)),
+        e.max_flow_l_min.as_ref().map(|s| cite("max_flow_l_min", s)),
+        e.max_pressure_bar
+            .as_ref()
+            .map(|s| cite("max_pressure_bar", s)),
+        e.knee.as_ref().map(|s| cite("knee", s)),
+        e.flow_table.as_ref().map(|s| cite("flow_table", s)),
+        e.step_response_ms
+            .as_ref()
+            .map(|s| cite("step_response_ms", s)),
+        e.hysteresis_percent
+            .as_ref()
+            .map(|s| cite("hysteresis_percent", s)),
+        e.threshold_percent
+            .as_ref()
+            .map(|s| cite("threshold_percent", s)),
+        e.command_interface
+            .as_ref()
+            .map(|s| cite("command_interface", s)),
+        fr.and_then(|f| f.phase_90_hz.as_ref())
+            .map(|s| cite("frequency_response.phase_90_hz", s)),
+        fr.and_then(|f| f.amplitude_3db_hz.as_ref())
+            .map(|s| cite("frequency_response.amplitude_3db_hz", s)),
+        md.and_then(|m| m.omega1_rad_s.as_ref())
+            .map(|s| cite("model_dynamics.omega1_rad_s", s)),
+        md.and_then(|m| m.omega2_rad_s.as_ref())
+            .map(|s| cite("model_dynamics.omega2_rad_s", s)),
+        md.and_then(|m| m.zeta.as_ref())
+            .map(|s| cite("model_dynamics.zeta", s)),
+        md.and_then(|m| m.slew_per_s.as_ref())
+            .map(|s| cite("model_dynamics.slew_per_s", s)),
+        md.and_then(|m| m.delay_s.as_ref())
+            .map(|s| cite("model_dynamics.delay_s", s)),
+    ];
+    let mut v = vec![
+        cite("type_code", &e.type_code),
+        cite("size", &e.size),
+        cite("rated_flow_l_min", &e.rated_flow_l_min),
+        cite("rated_dp_bar", &e.rated_dp_bar),
+        cite("rated_dp_basis", &e.rated_dp_basis),
+        cite("spool_symbol", &e.spool_symbol),
+        cite("sigma", &e.sigma),
+        cite("lap", &e.lap),
+        cite("overlap_percent", &e.overlap_percent),
+        cite("characteristic", &e.characteristic),
+        cite("pilot", &e.pilot),
+        cite("spool_feedback", &e.spool_feedback),
+    ];
+    v.extend(optional.into_iter().flatten());
+    v
 }

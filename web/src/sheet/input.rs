@@ -226,7 +226,11 @@ fn valve_component(s: &Scenario, m: &SheetDrive) -> Component {
 fn cylinder_component(s: &Scenario, doc: &Value) -> Component {
     let facts: Vec<Fact> = doc["axis"]["cylinder"]
         .as_object()
-        .map(|o| o.iter().map(|(k, v)| unit_fact(k, v, "scenario")).collect())
+        .map(|o| {
+            o.iter()
+                .map(|(k, v)| unit_fact(k, plain(v), "scenario"))
+                .collect()
+        })
         .unwrap_or_default();
     let c = &s.plant.cylinder;
     let sig = super::html::sig;
@@ -244,7 +248,7 @@ fn cylinder_component(s: &Scenario, doc: &Value) -> Component {
 }
 
 /// A fact whose unit is read off the field name's suffix (`_m2` → m², …).
-fn unit_fact(name: &str, v: &Value, source: &str) -> Fact {
+fn unit_fact(name: &str, value: String, source: &str) -> Fact {
     // Longer suffixes first: `_rad_s` before `_s`, `_m3_s_pa` before `_pa`.
     const UNITS: [(&str, &str); 21] = [
         ("_m3_s_pa", "m³/(s·Pa)"),
@@ -273,7 +277,7 @@ fn unit_fact(name: &str, v: &Value, source: &str) -> Fact {
         .iter()
         .find_map(|(suf, u)| name.strip_suffix(suf).map(|b| (b, *u)))
         .unwrap_or((name, ""));
-    fact(base, plain(v), unit, source)
+    fact(base, value, unit, source)
 }
 
 /// The twin's further parameters (load, friction, fluid, …) as facts.
@@ -287,7 +291,7 @@ fn model_notes(doc: &Value) -> Vec<Fact> {
             continue;
         };
         for (k, v) in obj {
-            out.push(unit_fact(&format!("{section}.{k}"), v, "scenario"));
+            out.push(unit_fact(&format!("{section}.{k}"), plain(v), "scenario"));
         }
     }
     out
@@ -295,91 +299,54 @@ fn model_notes(doc: &Value) -> Vec<Fact> {
 
 /// Display text of a JSON value; numbers rounded to 7 significant digits
 /// (drops binary noise like 0.004500000000000005) without padding zeros.
+/// A number to 6 significant digits, shortest form (`0.021`, `100`).
+fn six_digits(x: f64) -> String {
+    format!("{x:.6e}")
+        .parse::<f64>()
+        .map_or_else(|_| x.to_string(), |r| r.to_string())
+}
+
 fn plain(v: &Value) -> String {
     match v {
         Value::String(s) => s.clone(),
-        Value::Number(n) => match n.as_f64() {
-            Some(x) => format!("{x:.6e}")
-                .parse::<f64>()
-                .map_or_else(|_| n.to_string(), |r| r.to_string()),
-            None => n.to_string(),
-        },
+        Value::Number(n) => n.as_f64().map_or_else(|| n.to_string(), six_digits),
         other => other.to_string(),
     }
 }
 
-/// A catalogue entry as JSON (each data-sheet value `{value, source, at, note}`)
-/// as a sheet component; `sources` is the catalogue's source list.
-pub fn component_from_catalog(entry: &Value, sources: &[Value]) -> Component {
-    let mut facts = Vec::new();
-    flatten(entry, "", &mut facts);
-    let used: Vec<String> = facts
+/// A catalogue valve as a sheet component: every sourced data-sheet value
+/// as a fact (field path order, unit off its name, `source, at` and
+/// "(estimate)"), and the catalogue's `sources` the facts cite.
+pub fn component_from_catalog(
+    entry: &valve_catalog::ValveEntry,
+    sources: &[&valve_catalog::model::Source],
+) -> Component {
+    use valve_catalog::validate::{CitedText, cited_values};
+    let mut cited = cited_values(entry);
+    cited.sort_by_key(|c| c.field);
+    let facts: Vec<Fact> = cited
         .iter()
-        .map(|f| f.source.split(',').next().unwrap_or("").to_string())
+        .map(|c| {
+            let at = c.at.map(|a| format!(", {a}")).unwrap_or_default();
+            let est = if c.estimated { " (estimate)" } else { "" };
+            let value = match &c.value {
+                CitedText::Number(x) => six_digits(*x),
+                CitedText::Text(t) => t.clone(),
+            };
+            unit_fact(c.field, value, &format!("{}{at}{est}", c.source))
+        })
         .collect();
     let sources = sources
         .iter()
-        .filter(|s| {
-            s.get("id")
-                .and_then(Value::as_str)
-                .is_some_and(|id| used.iter().any(|u| u == id))
-        })
-        .map(|s| {
-            format!(
-                "[{}] {}",
-                s.get("id").and_then(Value::as_str).unwrap_or(""),
-                s.get("title").and_then(Value::as_str).unwrap_or("")
-            )
-        })
+        .filter(|s| cited.iter().any(|c| c.source == s.id))
+        .map(|s| format!("[{}] {}", s.id, s.title))
         .collect();
-    let str_at = |k: &str| {
-        entry
-            .get(k)
-            .and_then(|v| v.get("value").and_then(Value::as_str).or(v.as_str()))
-            .map(str::to_string)
-    };
-    let name = [str_at("manufacturer"), str_at("type_code")]
-        .into_iter()
-        .flatten()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let name = [entry.manufacturer.as_str(), entry.type_code.value.as_str()].join(" ");
     Component {
-        catalog_id: entry.get("id").and_then(Value::as_str).map(str::to_string),
-        name: if name.is_empty() {
-            str_at("id").unwrap_or_else(|| "catalogue entry".into())
-        } else {
-            name
-        },
+        catalog_id: Some(entry.id.clone()),
+        name,
         facts,
         sources,
-    }
-}
-
-fn flatten(v: &Value, prefix: &str, out: &mut Vec<Fact>) {
-    let Some(obj) = v.as_object() else { return };
-    for (k, x) in obj {
-        let name = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match (x.get("value"), x.get("source").and_then(Value::as_str)) {
-            (Some(val), Some(src)) => {
-                let at = x
-                    .get("at")
-                    .and_then(Value::as_str)
-                    .map(|a| format!(", {a}"))
-                    .unwrap_or_default();
-                let est = if x.get("estimated").and_then(Value::as_bool) == Some(true) {
-                    " (estimate)"
-                } else {
-                    ""
-                };
-                out.push(unit_fact(&name, val, &format!("{src}{at}{est}")));
-            }
-            _ if x.is_object() => flatten(x, &name, out),
-            _ => {}
-        }
     }
 }
 
@@ -423,41 +390,130 @@ mod tests {
         assert_eq!(iso_from_unix(1_765_702_800), "2025-12-14T09:00:00Z");
     }
 
-    #[test]
-    fn catalogue_entries_become_sourced_facts() {
-        let entry = serde_json::json!({
-            "id": "v1", "manufacturer": "Bosch Rexroth",
-            "type_code": {"value": "4WRTE 10", "source": "seed", "at": "Table A.1"},
-            "sigma": {"value": 0.5, "source": "S4"},
-            "model_dynamics": {"delay_s": {"value": 0.021, "source": "seed", "estimated": true}},
-            "notes": ["x"]
-        });
-        let sources = [
-            serde_json::json!({"id": "S4", "title": "RE 29083"}),
-            serde_json::json!({"id": "S9", "title": "unused"}),
-        ];
-        let c = component_from_catalog(&entry, &sources);
-        assert_eq!(c.name, "Bosch Rexroth 4WRTE 10");
-        assert_eq!(c.catalog_id.as_deref(), Some("v1"));
-        let delay = c
-            .facts
+    /// The component as the sheet built it from the entry's JSON before
+    /// issue #16 (the oracle): every `{value, source}` object, walked in
+    /// key order, and the sources the facts' first source part names.
+    fn component_from_json(entry: &Value, sources: &[Value]) -> Component {
+        fn flatten(v: &Value, prefix: &str, out: &mut Vec<Fact>) {
+            let Some(obj) = v.as_object() else { return };
+            for (k, x) in obj {
+                let name = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                match (x.get("value"), x.get("source").and_then(Value::as_str)) {
+                    (Some(val), Some(src)) => {
+                        let at = x
+                            .get("at")
+                            .and_then(Value::as_str)
+                            .map(|a| format!(", {a}"))
+                            .unwrap_or_default();
+                        let est = if x.get("estimated").and_then(Value::as_bool) == Some(true) {
+                            " (estimate)"
+                        } else {
+                            ""
+                        };
+                        out.push(unit_fact(&name, plain(val), &format!("{src}{at}{est}")));
+                    }
+                    _ if x.is_object() => flatten(x, &name, out),
+                    _ => {}
+                }
+            }
+        }
+        let mut facts = Vec::new();
+        flatten(entry, "", &mut facts);
+        let used: Vec<String> = facts
             .iter()
-            .find(|f| f.name == "model_dynamics.delay")
-            .expect("nested fact, unit taken off its name");
-        assert_eq!(
-            (
-                delay.value.as_str(),
-                delay.unit.as_str(),
-                delay.source.as_str()
-            ),
-            ("0.021", "s", "seed (estimate)")
-        );
-        assert!(
-            c.facts
+            .map(|f| f.source.split(',').next().unwrap_or("").to_string())
+            .collect();
+        let sources = sources
+            .iter()
+            .filter(|s| {
+                s.get("id")
+                    .and_then(Value::as_str)
+                    .is_some_and(|id| used.iter().any(|u| u == id))
+            })
+            .map(|s| {
+                format!(
+                    "[{}] {}",
+                    s["id"].as_str().unwrap(),
+                    s["title"].as_str().unwrap()
+                )
+            })
+            .collect();
+        let str_at = |k: &str| {
+            entry
+                .get(k)
+                .and_then(|v| v.get("value").and_then(Value::as_str).or(v.as_str()))
+                .map(str::to_string)
+        };
+        let name = [str_at("manufacturer"), str_at("type_code")]
+            .into_iter()
+            .flatten()
+            .collect::<Vec<_>>()
+            .join(" ");
+        Component {
+            catalog_id: entry.get("id").and_then(Value::as_str).map(str::to_string),
+            name,
+            facts,
+            sources,
+        }
+    }
+
+    /// Issue #16: the sheet reads the typed entry; for every built-in
+    /// valve the component is the one the JSON walk made, fact for fact,
+    /// and lists every source a fact cites (the walk missed some).
+    #[test]
+    fn catalogue_components_are_the_ones_the_json_walk_made() {
+        let cat = valve_catalog::Catalog::builtin();
+        let (mut valves, mut estimates, mut cited_at, mut dropped) = (0, 0, 0, 0);
+        for v in cat.valves() {
+            let d = cat.detail(&v.entry.id).expect("detail");
+            let typed = component_from_catalog(&v.entry, &d.sources);
+            let json = serde_json::to_value(&d).unwrap();
+            let sources = json["sources"].as_array().unwrap().clone();
+            let old = component_from_json(&json["entry"], &sources);
+            let id = &v.entry.id;
+            assert_eq!(
+                (&typed.catalog_id, &typed.name, &typed.facts),
+                (&old.catalog_id, &old.name, &old.facts),
+                "{id}"
+            );
+            // The one change: the walk took "S15 (estimate)" for the source
+            // id, so a source only estimates cited was left off the list.
+            let listed = |src: &str| {
+                let sid = src.split([',', ' ']).next().unwrap_or("");
+                typed
+                    .sources
+                    .iter()
+                    .any(|s| s.starts_with(&format!("[{sid}] ")))
+            };
+            assert!(typed.facts.iter().all(|f| listed(&f.source)), "{id}");
+            assert!(
+                old.sources.iter().all(|s| typed.sources.contains(s)),
+                "{id}"
+            );
+            dropped += typed.sources.len() - old.sources.len();
+            assert!(!typed.facts.is_empty() && !typed.sources.is_empty());
+            valves += 1;
+            estimates += typed
+                .facts
                 .iter()
-                .any(|f| f.name == "type_code" && f.source == "seed, Table A.1")
+                .filter(|f| f.source.ends_with("(estimate)"))
+                .count();
+            cited_at += typed
+                .facts
+                .iter()
+                .filter(|f| f.source.contains(", "))
+                .count();
+        }
+        assert!(
+            valves > 3 && estimates > 0 && cited_at > 0,
+            "{valves} {estimates} {cited_at}"
         );
-        assert_eq!(c.sources, vec!["[S4] RE 29083".to_string()]);
+        assert!(dropped > 0, "the walk's omission is what changed");
+        println!("{valves} valves, {dropped} sources the JSON walk left off");
     }
 
     /// Regression (#16): the sheet read its program duration off the raw
