@@ -254,6 +254,21 @@ mod tests {
     use crate::live::StartError;
     use crate::sessions::SessionError as E;
 
+    /// Each error answers with its status, code and field, and a message.
+    fn answers<E: std::fmt::Debug>(cases: Vec<(E, u16, &str, Option<&str>)>)
+    where
+        ApiError: From<E>,
+    {
+        for (e, status, code, field) in cases {
+            let shown = format!("{e:?}");
+            let a = ApiError::from(e);
+            assert_eq!(a.status.as_u16(), status, "{shown}");
+            assert_eq!(a.body.code, code, "{shown}");
+            assert_eq!(a.body.field.as_deref(), field, "{shown}");
+            assert!(!a.body.message.is_empty(), "{shown}");
+        }
+    }
+
     /// The statuses, codes and fields the session operations answered
     /// before they had their own error type (tests/tests/e2e/*.rs and
     /// docs/api.md rely on them).
@@ -358,14 +373,7 @@ mod tests {
             (E::AxisEditedSinceCalibration, 409, "axis_changed", None),
             (E::NoCalibration, 409, "no_calibration", None),
         ];
-        for (e, status, code, field) in cases {
-            let shown = format!("{e:?}");
-            let a = ApiError::from(e);
-            assert_eq!(a.status.as_u16(), status, "{shown}");
-            assert_eq!(a.body.code, code, "{shown}");
-            assert_eq!(a.body.field.as_deref(), field, "{shown}");
-            assert!(!a.body.message.is_empty(), "{shown}");
-        }
+        answers(cases);
     }
 
     /// Batch-run failures answer as `batch` answered their strings before
@@ -412,13 +420,7 @@ mod tests {
                 None,
             ),
         ];
-        for (e, status, code, field) in cases {
-            let shown = format!("{e:?}");
-            let a = ApiError::from(e);
-            assert_eq!(a.status.as_u16(), status, "{shown}");
-            assert_eq!(a.body.code, code, "{shown}");
-            assert_eq!(a.body.field.as_deref(), field, "{shown}");
-        }
+        answers(cases);
         // The simulation's own message, as before.
         let a = ApiError::from(E::from(sim.clone()));
         assert_eq!(a.body.message, sim.to_string());
