@@ -726,6 +726,7 @@ fn build_sim(
             max_substeps: max_substeps as usize,
             laminar_pressure_pa: p_lam,
             substep_multiplier: multiplier as usize,
+            integrator: s.integrator.unwrap_or_default(),
         },
     })
 }

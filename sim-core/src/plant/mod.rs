@@ -19,7 +19,8 @@ use crate::params::{
 };
 use events::{Event, Schedule};
 use fluid::{BulkModulus, P_FLOOR_GAUGE_PA, chamber_rates, settle_void};
-use integrator::{RK4_STABLE_H_LAMBDA, rk4_step};
+use integrator::{RK4_STABLE_H_LAMBDA, etd_rk4_step, rk4_step};
+
 use load::LoadTable;
 use relief::{ReliefFlows, ReliefSet};
 use valve::{DelayLine, FlowModel, SpoolModel};
@@ -57,6 +58,25 @@ pub struct Numerics {
     /// Multiplies every substep count the guard picks (1 = default; 2
     /// halves every step, for convergence checks).
     pub substep_multiplier: usize,
+    /// The one-step method (scenario `sim.integrator`).
+    pub integrator: Integrator,
+}
+
+/// The integration method of [`Numerics`] (docs/model.md, Integration).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Classical RK4; the guard counts the friction's tanh slope, so axis 3
+    /// takes 8 substeps per millisecond. The default: the accuracy the
+    /// seed findings and the 16×-substep checks were measured with.
+    #[default]
+    Rk4,
+    /// Exponential RK4 (ETDRK4) with the friction's linearisation on the
+    /// velocity and the terms that integrate the velocity solved exactly:
+    /// one substep on every preset, about 4× faster on axis 3, metrics
+    /// equal to the digits shown, positions within 1e−7 m of a 16× RK4 run.
+    Exponential,
 }
 
 impl Default for Numerics {
@@ -68,6 +88,7 @@ impl Default for Numerics {
             max_substeps: 2000,
             laminar_pressure_pa: 5.0e4,
             substep_multiplier: 1,
+            integrator: Integrator::Rk4,
         }
     }
 }
@@ -354,6 +375,15 @@ impl Plant {
         d
     }
 
+    /// [`Self::rhs`] and the friction's rate ∂F_f/∂v / M_eq at `s`, 1/s,
+    /// for the exponential step (the RK4 right-hand side stays as it was).
+    #[inline]
+    fn rhs_and_friction_rate(&self, t: f64, s: &[f64; N], u_d: f64) -> ([f64; N], f64) {
+        let ld = self.load.at(s[X]);
+        let slope = motion::friction_slope(&self.friction, ld.friction_scale, s[V]);
+        (self.rhs(t, s, u_d), slope / ld.mass_kg)
+    }
+
     /// Flows of the relief and check valves (zero when none is fitted).
     #[inline]
     fn relief_flows(&self, p_a: f64, p_b: f64, p_s: f64) -> ReliefFlows {
@@ -423,10 +453,25 @@ impl Plant {
         if dt <= 0.0 {
             return Ok(());
         }
-        let (lambda, what) = self.stiffness(u_d, dt);
+        let [(lam_all, what_all), (lam_rest, what_rest)] = self.stiffness(u_d, dt);
         let by_step = (dt / self.numerics.max_step_s).ceil();
-        let by_stiff = (dt * lambda / RK4_STABLE_H_LAMBDA).ceil();
-        let mut n = by_step.max(by_stiff).max(1.0) * self.numerics.substep_multiplier.max(1) as f64;
+        let multiplier = self.numerics.substep_multiplier.max(1) as f64;
+        let count = |lambda: f64| {
+            by_step
+                .max((dt * lambda / RK4_STABLE_H_LAMBDA).ceil())
+                .max(1.0)
+                * multiplier
+        };
+        // The exponential step where the friction's tanh is what sets the
+        // count (axis 3); elsewhere RK4 takes as few substeps, so it runs
+        // RK4 itself (axis 2: the same bits as the default).
+        let exponential =
+            self.numerics.integrator == Integrator::Exponential && count(lam_rest) < count(lam_all);
+        let (mut n, what) = if exponential {
+            (count(lam_rest), what_rest)
+        } else {
+            (count(lam_all), what_all)
+        };
         let max = self.numerics.max_substeps as f64;
         if n > max {
             return Err(SimError::TooStiff(format!(
@@ -437,8 +482,7 @@ impl Plant {
             )));
         }
         loop {
-            let result = self.try_integrate(u_d, dt, n as usize);
-            if let Some(s) = result {
+            if let Some(s) = self.try_integrate(u_d, dt, n as usize, exponential) {
                 self.state = s;
                 self.t += dt;
                 self.last_substeps = n as usize;
@@ -454,15 +498,58 @@ impl Plant {
         }
     }
 
-    fn try_integrate(&self, u_d: f64, dt: f64, n: usize) -> Option<[f64; N]> {
+    /// `n` substeps of RK4 or the exponential step over `dt`; None if the
+    /// state leaves its physical range or, for the exponential step, if the
+    /// friction's rate changed within a substep by more than
+    /// [`integrator::EXP_REMAINDER_H_RATE`]/h (what is left of the
+    /// friction's stiffness in the remainder; the last allowed refinement
+    /// is always accepted, its h·Δrate is below 1 for any preset).
+    fn try_integrate(&self, u_d: f64, dt: f64, n: usize, exponential: bool) -> Option<[f64; N]> {
         let h = dt / n as f64;
-        let f = |t: f64, s: &[f64; N]| self.rhs(t, s, u_d);
         let mut s = self.state;
-        for i in 0..n {
-            s = rk4_step(&f, self.t + i as f64 * h, &s, h);
-            self.project(&mut s);
+        if exponential {
+            let f = |t: f64, s: &[f64; N]| self.rhs_and_friction_rate(t, s, u_d);
+            let last = 2 * n > self.numerics.max_substeps;
+            for i in 0..n {
+                let part = |rate: f64| self.stiff_part(&s, rate);
+                let (next, d_rate) = etd_rk4_step(&f, self.t + i as f64 * h, &s, h, part);
+                if !last && h * d_rate > integrator::EXP_REMAINDER_H_RATE {
+                    return None;
+                }
+                s = next;
+                self.project(&mut s);
+            }
+        } else {
+            let f = |t: f64, s: &[f64; N]| self.rhs(t, s, u_d);
+            for i in 0..n {
+                s = rk4_step(&f, self.t + i as f64 * h, &s, h);
+                self.project(&mut s);
+            }
         }
         self.sane(&s).then_some(s)
+    }
+
+    /// The linear part of the exponential step at state `s`: the friction's
+    /// rate on v and the position and chamber pressures that integrate v
+    /// (ẋ = v, Ṗ_A ∋ −β_A·A_A/V_A·v, Ṗ_B ∋ β_B·A_B/V_B·v, (2.56), (2.57)).
+    #[inline]
+    fn stiff_part(&self, s: &[f64; N], rate: f64) -> integrator::StiffPart<3> {
+        let c = &self.cyl;
+        let e_a = if s[VOID_A] > 0.0 || s[PA] <= P_FLOOR_GAUGE_PA {
+            0.0
+        } else {
+            -self.beta.at(s[PA]) * c.area_a_m2 / c.volume_a_m3(s[X])
+        };
+        let e_b = if s[VOID_B] > 0.0 || s[PB] <= P_FLOOR_GAUGE_PA {
+            0.0
+        } else {
+            self.beta.at(s[PB]) * c.area_b_m2 / c.volume_b_m3(s[X])
+        };
+        integrator::StiffPart {
+            j: V,
+            a: rate,
+            q: [(X, 1.0), (PA, e_a), (PB, e_b)],
+        }
     }
 
     fn sane(&self, s: &[f64; N]) -> bool {
@@ -477,10 +564,11 @@ impl Plant {
     }
 
     /// Largest eigenvalue magnitude expected during the next `dt`, 1/s, and
-    /// the term that sets it. Chamber terms use β/V·(∂Q/∂p + leakage) at a
+    /// the term that sets it: of all terms, and of all but the friction's
+    /// tanh (which the exponential step integrates exactly). Chamber terms use β/V·(∂Q/∂p + leakage) at a
     /// quarter of the present pressure drops (a drop may shrink within the
     /// interval) and the largest spool opening reachable at the slew limit.
-    fn stiffness(&self, u_d: f64, dt: f64) -> (f64, &'static str) {
+    fn stiffness(&self, u_d: f64, dt: f64) -> [(f64, &'static str); 2] {
         let s = &self.state;
         let c = &self.cyl;
         let p_s = self.supply_pressure(self.t, s);
@@ -535,8 +623,97 @@ impl Plant {
             (lam_stop, "the end stop"),
             (lam_pump, "the pump"),
         ];
-        terms
-            .into_iter()
-            .fold((0.0, "nothing"), |acc, t| if t.0 > acc.0 { t } else { acc })
+        let largest = |skip: Option<usize>| {
+            terms
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| Some(*i) != skip)
+                .fold(
+                    (0.0, "nothing"),
+                    |acc, (_, &t)| if t.0 > acc.0 { t } else { acc },
+                )
+        };
+        // Index 4 is the friction's tanh.
+        [largest(None), largest(Some(4))]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::sim::{RunOptions, Simulation, run};
+    use crate::{NoCatalog, Scenario, presets};
+
+    fn scenario(name: &str, integrator: &str) -> Scenario {
+        let mut doc = presets::scenario_document(name).expect("preset");
+        doc["sim"]["integrator"] = serde_json::json!(integrator);
+        Scenario::from_value(doc, &NoCatalog).expect("valid preset")
+    }
+
+    /// The exponential step on axis 3 (issue #14): one substep in nearly
+    /// every period, stable through TC3's stick-slip dwells (v ≈ 0, where
+    /// the friction's rate is 1.4e4 1/s, h·rate = 14), and the run agrees
+    /// with classical RK4 at the guard's 8 substeps: RMS and maximum error
+    /// to 1e−4 (the UI shows 4 digits), x_P to 2e−7 m at every sample
+    /// (measured 8.1e−8 / 5.5e−8 m on TC3 PI / M-P, mostly from the 1 µm
+    /// position quantiser rounding the other way at a few samples).
+    #[test]
+    fn exponential_step_matches_rk4_on_axis3_with_one_substep() {
+        let opts = RunOptions {
+            trace_every: 1,
+            max_samples: usize::MAX,
+        };
+        for name in ["axis3_tc3", "axis3_tc3_mp"] {
+            let rk4 = run(&scenario(name, "rk4"), &opts).expect("rk4 run");
+            let exp_s = scenario(name, "exponential");
+            let exp = run(&exp_s, &opts).expect("exponential run");
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+            assert!(rel(exp.metrics.rms_error_m, rk4.metrics.rms_error_m) < 1e-4);
+            assert!(rel(exp.metrics.max_error_m, rk4.metrics.max_error_m) < 1e-4);
+            assert_eq!(exp.trace.len(), rk4.trace.len());
+            let dx = exp
+                .trace
+                .iter()
+                .zip(&rk4.trace)
+                .map(|(a, b)| (a.x_m - b.x_m).abs())
+                .fold(0.0, f64::max);
+            assert!(dx < 2e-7, "{name}: max |Δx| {dx:e} m");
+            let mut sim = Simulation::new(&exp_s).expect("sim");
+            let (mut one, mut most) = (0usize, 0usize);
+            for _ in 0..exp_s.sim.steps() {
+                sim.step().expect("step");
+                let n = sim.plant().last_substeps();
+                one += usize::from(n == 1);
+                most = most.max(n);
+            }
+            assert!(
+                one as f64 >= 0.9 * exp_s.sim.steps() as f64,
+                "{name}: {one} of {} periods in one substep",
+                exp_s.sim.steps()
+            );
+            assert!(most <= 8, "{name}: {most} substeps");
+        }
+    }
+
+    /// Where the friction does not set the substep count (axis 2), the
+    /// exponential setting runs classical RK4: the same bits.
+    #[test]
+    fn exponential_setting_is_rk4_where_the_friction_does_not_bind() {
+        let opts = RunOptions {
+            trace_every: 1,
+            max_samples: usize::MAX,
+        };
+        let rk4 = run(&scenario("axis2_tc1", "rk4"), &opts).expect("rk4 run");
+        let exp = run(&scenario("axis2_tc1", "exponential"), &opts).expect("exponential run");
+        assert_eq!(
+            exp.metrics.rms_error_m.to_bits(),
+            rk4.metrics.rms_error_m.to_bits()
+        );
+        assert!(
+            exp.trace
+                .iter()
+                .zip(&rk4.trace)
+                .all(|(a, b)| a.x_m.to_bits() == b.x_m.to_bits()
+                    && a.p_a_pa.to_bits() == b.p_a_pa.to_bits())
+        );
     }
 }

@@ -27,6 +27,38 @@ pub fn friction_force(f: &FrictionParams, scale: f64, v: f64) -> f64 {
     f.viscous_ns_m * v + dry
 }
 
+/// ∂F_f/∂v, N·s/m: the friction's part of the velocity Jacobian that the
+/// exponential step integrates exactly,
+/// B_V + s·[(F_C + F_S·e)·c_f2·sech²(c_f2·v) − F_S/c_f1·e·|tanh(c_f2·v)|]
+/// with e = exp(−|v|/c_f1) (the Stribeck term's slope is negative). Any
+/// value is a valid linear part (the remainder takes the rest), so the
+/// terms are dropped where they are below 1e−15 of F_S/c_f1 (e at
+/// |v| > 35·c_f1) or exactly zero (sech² where tanh is ±1): a moving
+/// piston costs neither exp nor tanh.
+#[inline]
+pub fn friction_slope(f: &FrictionParams, scale: f64, v: f64) -> f64 {
+    let r = if f.stribeck_velocity_m_s > 0.0 {
+        v.abs() / f.stribeck_velocity_m_s
+    } else {
+        f64::INFINITY
+    };
+    let e = if f.stribeck_n > 0.0 && r < 35.0 {
+        (-r).exp()
+    } else {
+        0.0
+    };
+    let x = f.tanh_gain_s_m * v;
+    let th = tanh(x);
+    let sech2 = if x.abs() >= 22.0 { 0.0 } else { 1.0 - th * th };
+    let level = scale * (f.coulomb_n + f.stribeck_n * e);
+    let stribeck_slope = if e > 0.0 {
+        scale * f.stribeck_n * e / f.stribeck_velocity_m_s * th.abs()
+    } else {
+        0.0
+    };
+    f.viscous_ns_m + level * f.tanh_gain_s_m * sech2 - stribeck_slope
+}
+
 /// tanh with its saturated range answered without the libm call: for
 /// |x| ≥ 22 (|v| ≥ 11 mm/s at c_f2 = 2000 s/m) tanh(x) = ±(1 − 2·e^(−2|x|)),
 /// within 1e−19 of ±1, rounds to exactly ±1 — what libm returns there —
@@ -58,5 +90,47 @@ pub fn stop_force(x: f64, v: f64, stroke: f64, mass: f64) -> f64 {
         (k * -x - c * v).max(0.0)
     } else {
         -(k * (x - stroke) + c * v).max(0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The slope of the exponential step is the derivative of the force
+    /// (central difference), through standstill, pre-sliding and sliding.
+    #[test]
+    fn slope_is_the_derivative_of_the_force() {
+        let presets = [
+            FrictionParams {
+                viscous_ns_m: 30129.0,
+                coulomb_n: 2045.0,
+                stribeck_n: 174.0,
+                stribeck_velocity_m_s: 1e-3,
+                tanh_gain_s_m: 2000.0,
+            },
+            FrictionParams {
+                viscous_ns_m: 114173.0,
+                coulomb_n: 500.0,
+                stribeck_n: 0.0,
+                stribeck_velocity_m_s: 0.0,
+                tanh_gain_s_m: 2000.0,
+            },
+        ];
+        for f in &presets {
+            for i in -400..=400 {
+                let v = i as f64 * 5e-5 + 1e-7;
+                let slope = friction_slope(f, 1.3, v);
+                let dv = 1e-9;
+                let num =
+                    (friction_force(f, 1.3, v + dv) - friction_force(f, 1.3, v - dv)) / (2.0 * dv);
+                assert!(
+                    (slope - num).abs() <= 1e-4 * num.abs().max(f.viscous_ns_m),
+                    "v = {v}: {slope} vs {num}"
+                );
+            }
+        }
+        let f = &presets[0];
+        assert_eq!(friction_slope(f, 1.0, 0.0), friction_stiffness(f, 1.0));
     }
 }

@@ -12,6 +12,7 @@ use crate::params::{
     ReliefCharacteristic, ReliefParams, ReliefValveParams, SensorParams, SupplyParams,
     ValveDynamics, ValveOrder, ValveParams,
 };
+use crate::plant::Integrator;
 use crate::plant::events::Event;
 use crate::reference::{PRESETS, ReferenceProgram, Segment};
 
@@ -347,5 +348,7 @@ fn raw_sim(s: &SimSettings) -> RawSim {
         max_substeps: u32::try_from(n.max_substeps).ok(),
         laminar_pressure_pa: Some(n.laminar_pressure_pa),
         substep_multiplier: u32::try_from(n.substep_multiplier).ok(),
+        // Written only when not the default, so documents stay as they were.
+        integrator: (n.integrator != Integrator::default()).then_some(n.integrator),
     }
 }
