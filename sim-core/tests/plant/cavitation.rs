@@ -59,6 +59,14 @@ struct Balance {
     relief_energy_j: f64,
 }
 
+impl Balance {
+    /// Whether the residual is within [`TOLERANCE`] of the oil moved plus
+    /// the largest void.
+    fn closes(&self) -> bool {
+        self.residual_m3 < TOLERANCE * (self.throughput_m3 + self.max_void_m3)
+    }
+}
+
 /// Port reliefs A → T, B → T cracking at `cracking_pa` (10 bar override,
 /// 200 l/min) and anti-cavitation check valves T → A, T → B (0.3 bar):
 /// their flows are part of Q_net (issue #14).
@@ -116,19 +124,22 @@ fn balance(d: Value) -> Balance {
 /// (trapezoidal flow integral at 0.1 ms, β_e table within 0.1 % of (2.58)).
 const TOLERANCE: f64 = 2.0e-3;
 
-#[test]
-fn overrunning_load_opens_a_void_and_pays_it_back() {
-    // 60 kN pulling the piston out, valve fully open P→A: chamber A cannot
-    // be filled as fast as the load pulls, so it cavitates; then the valve
-    // reverses and the void has to be refilled before A pressurises.
-    let d = axis(
+/// 60 kN pulling the piston out, valve fully open P→A: chamber A cannot be
+/// filled as fast as the load pulls, so it cavitates; then the valve
+/// reverses and the void has to be refilled before A pressurises.
+fn overrunning() -> Value {
+    axis(
         -60_000.0,
         800.0,
         0.0,
         &[(0.0, 1.0), (0.15, -0.3), (0.3, 0.0)],
         0.6,
-    );
-    let b = balance(d.clone());
+    )
+}
+
+#[test]
+fn overrunning_load_opens_a_void_and_pays_it_back() {
+    let b = balance(overrunning());
     eprintln!(
         "void {:.3e} m³, residual {:.3e} m³, throughput {:.3e} m³",
         b.max_void_m3, b.residual_m3, b.throughput_m3
@@ -138,11 +149,7 @@ fn overrunning_load_opens_a_void_and_pays_it_back() {
         "no void opened: {:e}",
         b.max_void_m3
     );
-    assert!(
-        b.residual_m3 < TOLERANCE * (b.throughput_m3 + b.max_void_m3),
-        "residual {:e} m³",
-        b.residual_m3
-    );
+    assert!(b.closes(), "residual {:e} m³", b.residual_m3);
 }
 
 /// The overrunning case with port reliefs (they open: the load drives B
@@ -150,14 +157,7 @@ fn overrunning_load_opens_a_void_and_pays_it_back() {
 /// check flows included, still closes.
 #[test]
 fn balance_closes_with_reliefs_and_check_valves_open() {
-    let d = axis(
-        -60_000.0,
-        800.0,
-        0.0,
-        &[(0.0, 1.0), (0.15, -0.3), (0.3, 0.0)],
-        0.6,
-    );
-    let b = balance(with_reliefs(d, 1.6e7));
+    let b = balance(with_reliefs(overrunning(), 1.6e7));
     eprintln!(
         "void {:.3e} m³, residual {:.3e} m³, throughput {:.3e} m³, relief {:.0} J",
         b.max_void_m3, b.residual_m3, b.throughput_m3, b.relief_energy_j
@@ -167,11 +167,7 @@ fn balance_closes_with_reliefs_and_check_valves_open() {
         "no relief opened: {} J",
         b.relief_energy_j
     );
-    assert!(
-        b.residual_m3 < TOLERANCE * (b.throughput_m3 + b.max_void_m3),
-        "residual {:e} m³",
-        b.residual_m3
-    );
+    assert!(b.closes(), "residual {:e} m³", b.residual_m3);
 }
 
 proptest! {
@@ -194,7 +190,7 @@ proptest! {
         let command: Vec<(f64, f64)> = u.iter().enumerate().map(|(i, &u)| (i as f64 * 0.08, u)).collect();
         let b = balance(axis(gravity_n, mass_kg, air, &command, 0.32));
         prop_assert!(
-            b.residual_m3 < TOLERANCE * (b.throughput_m3 + b.max_void_m3),
+            b.closes(),
             "residual {:e} m³ of throughput {:e} m³, void {:e} m³",
             b.residual_m3, b.throughput_m3, b.max_void_m3
         );
@@ -213,7 +209,7 @@ proptest! {
         let command: Vec<(f64, f64)> = u.iter().enumerate().map(|(i, &u)| (i as f64 * 0.08, u)).collect();
         let b = balance(with_reliefs(axis(gravity_n, mass_kg, air, &command, 0.32), cracking_pa));
         prop_assert!(
-            b.residual_m3 < TOLERANCE * (b.throughput_m3 + b.max_void_m3),
+            b.closes(),
             "residual {:e} m³ of throughput {:e} m³, void {:e} m³",
             b.residual_m3, b.throughput_m3, b.max_void_m3
         );
