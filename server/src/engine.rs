@@ -52,10 +52,6 @@ pub fn controller_of(doc: &Value) -> Value {
     doc.get("controller").cloned().unwrap_or(Value::Null)
 }
 
-fn to_json<T: serde::Serialize>(v: &T) -> Value {
-    serde_json::to_value(v).unwrap_or(Value::Null)
-}
-
 /// sim-core's `Simulation` cycling its reference program (SPEC §8 live
 /// session), with SPEC §6 metrics per pass like `sim::run` computes them.
 pub struct SimPlant {
@@ -311,12 +307,12 @@ pub fn verify(sc: &Scenario) -> Result<Verification, EngineError> {
     let ratio_to_pi = crate::log::RatioToPi::of(&ours.metrics, &bench.metrics);
     let summary = crate::log::Verified {
         controller: crate::log::VerifiedRun {
-            config: to_json(&sc.controller),
+            config: sc.controller.clone(),
             metrics: ours.metrics,
         },
         pi_benchmark: crate::log::BenchmarkRun {
-            config: to_json(&pi_config),
-            design: to_json(&pi),
+            config: pi_config,
+            design: pi,
             metrics: bench.metrics,
         },
         ratio_to_pi,

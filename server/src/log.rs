@@ -5,8 +5,10 @@
 //! comparing kind strings and reading data by key name.
 //!
 //! User documents (a scenario, a controller section, an axis) are kept as
-//! the JSON the user sent, so the log shows exactly what was set; results
-//! that sim-core computed are stored as its types.
+//! the JSON the user sent, so the log shows exactly what was set; runs and
+//! results are stored as sim-core's types: the controller that ran (the
+//! validated one, every field with defaults filled in), its metrics, the PI
+//! design.
 //!
 //! A stored row this server cannot read as its kind (written by another
 //! version, or edited by hand) is kept as [`LogEvent::Unrecognised`]: served
@@ -14,6 +16,8 @@
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use sim_core::control::ControllerConfig;
+use sim_core::linear::PiDesign;
 use sim_core::metrics::Metrics;
 use sim_core::tuning::{
     CornerCheck, Criteria, NominalPass, Recommendation, RobustnessReport, SweepPlants, SweepResult,
@@ -123,8 +127,8 @@ pub struct CycleMetrics {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Evaluated {
-    #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub controller: Value,
+    /// The controller that ran (normalised, all fields).
+    pub controller: ControllerConfig,
     pub metrics: Metrics,
 }
 
@@ -142,19 +146,16 @@ pub struct Verified {
 /// The session's controller (normalised, all fields) and its metrics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct VerifiedRun {
-    #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub config: Value,
+    pub config: ControllerConfig,
     pub metrics: Metrics,
 }
 
 /// The automatically designed PI benchmark, its design and metrics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct BenchmarkRun {
-    #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub config: Value,
+    pub config: ControllerConfig,
     /// The PI design (gains and the figures they came from).
-    #[schema(value_type = sim_core::linear::PiDesign)]
-    pub design: Value,
+    pub design: PiDesign,
     pub metrics: Metrics,
 }
 
@@ -181,9 +182,8 @@ impl RatioToPi {
 pub struct TuningSweep {
     #[serde(flatten)]
     pub outcome: SweepOutcome,
-    /// The session's controller when the sweep started.
-    #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub controller: Value,
+    /// The session's controller when the sweep started (normalised).
+    pub controller: ControllerConfig,
 }
 
 /// The result of a sweep job (its `result`, and the log's `tuning_sweep`).
@@ -208,8 +208,7 @@ pub struct SweepOutcome {
 pub struct RobustnessChecked {
     #[serde(flatten)]
     pub report: RobustnessReport,
-    #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub controller: Value,
+    pub controller: ControllerConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -399,6 +398,8 @@ impl LogEvent {
 /// Metrics as this server logged them, for tests.
 #[cfg(test)]
 pub(crate) mod fixtures {
+    use serde_json::Value;
+    use sim_core::control::ControllerConfig;
     use sim_core::metrics::Metrics;
 
     /// A run's metrics as the server stored them before issue #14 added
@@ -411,10 +412,32 @@ pub(crate) mod fixtures {
     pub fn metrics() -> Metrics {
         serde_json::from_str(METRICS_BEFORE_ISSUE_14).expect("logged metrics read")
     }
+
+    /// An M-STA as a run logs it: `to_value` of the validated section.
+    pub fn msta() -> Value {
+        let c = ControllerConfig::examples()
+            .into_iter()
+            .find(|c| c.kind() == "msta")
+            .expect("the registry has the M-STA");
+        serde_json::to_value(c).expect("a controller serialises")
+    }
+
+    /// A verify's PI benchmark (config, design) on the axis-2 preset, as
+    /// `to_value` of sim-core's types wrote them.
+    pub fn pi_benchmark() -> (Value, Value) {
+        let doc = sim_core::presets::scenario_document("axis2_tc1").expect("preset");
+        let sc = sim_core::Scenario::from_value(doc, &sim_core::NoCatalog).expect("valid");
+        let pi = sim_core::linear::benchmark_pi(&sc.plant).expect("a PI design");
+        (
+            serde_json::to_value(pi.pi_config()).expect("serialises"),
+            serde_json::to_value(pi).expect("serialises"),
+        )
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::fixtures::{msta, pi_benchmark};
     use super::*;
     use serde_json::json;
 
@@ -422,7 +445,11 @@ mod tests {
     /// existed (taken from the `json!` literals it replaced and from
     /// responses of a running server).
     fn fixtures() -> Vec<(&'static str, Value)> {
-        let controller = json!({"kind": "msta", "gamma_bar": 4.0, "delta": 8.0});
+        // The controller section as the user sent it (created, controller)
+        // and as the runs log it: validated, every field.
+        let sent = json!({"kind": "msta", "gamma_bar": 4.0, "delta": 8.0});
+        let controller = msta();
+        let (pi_config, pi_design) = pi_benchmark();
         let metrics = serde_json::to_value(fixtures::metrics()).unwrap();
         let mref =
             json!({"id": 1, "name": "m", "map": "default", "samples": 100, "duration_s": 1.0});
@@ -432,10 +459,10 @@ mod tests {
         let mut sweep = sweep_outcome();
         sweep["controller"] = controller.clone();
         vec![
-            ("created", json!({ "controller": controller })),
+            ("created", json!({ "controller": sent })),
             (
                 "controller",
-                json!({ "controller": controller, "source": "rest" }),
+                json!({ "controller": sent, "source": "rest" }),
             ),
             (
                 "scenario",
@@ -453,7 +480,7 @@ mod tests {
                 "verify",
                 json!({
                     "controller": {"config": controller, "metrics": metrics},
-                    "pi_benchmark": {"config": {"kind": "pi", "kp": 4.0}, "design": {"kv": 1.0}, "metrics": metrics},
+                    "pi_benchmark": {"config": pi_config, "design": pi_design, "metrics": metrics},
                     "ratio_to_pi": {"rms_error": 0.5, "max_error": null},
                     "param_set": 4
                 }),
@@ -555,9 +582,10 @@ mod tests {
     #[test]
     fn a_verify_logged_before_param_set_was_added_still_reads() {
         let m = serde_json::to_value(fixtures::metrics()).unwrap();
+        let (pi, design) = pi_benchmark();
         let old = json!({
-            "controller": {"config": {"kind": "msta"}, "metrics": m},
-            "pi_benchmark": {"config": {"kind": "pi"}, "design": {}, "metrics": m},
+            "controller": {"config": msta(), "metrics": m},
+            "pi_benchmark": {"config": pi, "design": design, "metrics": m},
             "ratio_to_pi": {"rms_error": null, "max_error": null}
         });
         let e = LogEvent::from_stored("verify".into(), old.clone());
@@ -572,14 +600,15 @@ mod tests {
     #[test]
     fn metrics_logged_before_issue_14_read_as_the_type() {
         let old: Value = serde_json::from_str(fixtures::METRICS_BEFORE_ISSUE_14).unwrap();
-        let c = json!({"kind": "msta"});
+        let c = msta();
+        let (pi, design) = pi_benchmark();
         let rows = [
             ("cycle_metrics", json!({"cycle": 2, "metrics": old})),
             ("evaluation", json!({"controller": c, "metrics": old})),
             (
                 "verify",
                 json!({"controller": {"config": c, "metrics": old},
-                       "pi_benchmark": {"config": c, "design": {}, "metrics": old},
+                       "pi_benchmark": {"config": pi, "design": design, "metrics": old},
                        "ratio_to_pi": {"rms_error": 1.0, "max_error": 1.0}}),
             ),
         ];
@@ -605,6 +634,90 @@ mod tests {
         let edited = json!({"cycle": 2, "metrics": {"rms_error_m": "small"}});
         let e = LogEvent::from_stored("cycle_metrics".into(), edited.clone());
         assert_eq!((e.kind(), e.data().unwrap()), (None, edited));
+    }
+
+    /// Before the controller was typed, an `evaluation` logged the session's
+    /// controller section as the user sent it (defaults left out, integers
+    /// as integers): it reads as sim-core's type with the defaults filled
+    /// in, and is served so (the run's controller, every field).
+    #[test]
+    fn an_evaluation_logged_with_the_section_as_sent_reads_as_the_type() {
+        let m = serde_json::to_value(fixtures::metrics()).unwrap();
+        let sent = json!({"kind": "msta", "gamma_bar": 4, "delta": 8.0});
+        let e = LogEvent::from_stored(
+            "evaluation".into(),
+            json!({"controller": sent, "metrics": m}),
+        );
+        let LogEvent::Evaluation(ev) = &e else {
+            panic!("read as {e:?}")
+        };
+        assert_eq!(
+            ev.controller,
+            ControllerConfig::Msta {
+                gamma_bar: 4.0,
+                delta: 8.0,
+                integral_window_m: 0.0,
+                error_unit_m: 0.001,
+                compensator: sim_core::control::Compensator::Agc,
+                adaptation: None,
+            }
+        );
+        let data = e.data().unwrap();
+        assert_eq!(data["controller"]["gamma_bar"], json!(4.0));
+        assert_eq!(data["controller"]["error_unit_m"], json!(0.001));
+        assert_eq!(data["metrics"], m);
+    }
+
+    /// A controller or PI design that is not sim-core's type (a kind this
+    /// server does not have, a hand edit, a design missing its figures)
+    /// leaves the entry as stored: served unchanged, ignored by readers.
+    #[test]
+    fn a_controller_or_design_that_is_not_the_type_leaves_the_entry_as_stored() {
+        let m = serde_json::to_value(fixtures::metrics()).unwrap();
+        let (pi, design) = pi_benchmark();
+        let verify = |config: Value, pi: Value, design: Value| {
+            json!({
+                "controller": {"config": config, "metrics": m},
+                "pi_benchmark": {"config": pi, "design": design, "metrics": m},
+                "ratio_to_pi": {"rms_error": 0.5, "max_error": null}
+            })
+        };
+        let mut no_margins = design.clone();
+        no_margins.as_object_mut().unwrap().remove("margins");
+        let rows = [
+            (
+                "evaluation",
+                json!({"controller": {"kind": "pid", "kp": 1.0}, "metrics": m}),
+            ),
+            (
+                "evaluation",
+                json!({"controller": {"kind": "msta"}, "metrics": m}),
+            ),
+            (
+                "verify",
+                verify(json!({"kind": "msta"}), pi.clone(), design.clone()),
+            ),
+            (
+                "verify",
+                verify(msta(), json!({"kind": "pi", "kp": 4.0}), design),
+            ),
+            ("verify", verify(msta(), pi.clone(), json!({}))),
+            ("verify", verify(msta(), pi, no_margins)),
+            (
+                "robustness",
+                json!({"controller": {"kind": "msta", "gamma_bar": "4"}}),
+            ),
+        ];
+        for (kind, data) in rows {
+            let e = LogEvent::from_stored(kind.into(), data.clone());
+            assert_eq!(e.kind(), None, "{kind}: {data}");
+            assert_eq!(e.kind_name(), kind);
+            assert_eq!(e.data().unwrap(), data);
+            assert_eq!(
+                serde_json::to_value(&e).unwrap(),
+                json!({ "kind": kind, "data": data })
+            );
+        }
     }
 
     #[test]

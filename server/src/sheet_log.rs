@@ -164,9 +164,8 @@ fn catalog_valve(doc: &Value, cat: &valve_catalog::Catalog) -> Option<sheet::Com
 /// The latest `robustness` entry run with exactly `current` (the job logs
 /// the normalised controller it checked); `log` is newest first.
 fn robustness_of(log: &[StoredEntry], current: &ControllerConfig) -> Option<sheet::Robustness> {
-    let current = serde_json::to_value(current).ok()?;
     log.iter().find_map(|e| match &e.event {
-        LogEvent::Robustness(r) if r.controller == current => {
+        LogEvent::Robustness(r) if r.controller == *current => {
             Some(sheet::Robustness::from_report(&r.report))
         }
         _ => None,
@@ -201,7 +200,9 @@ fn choices_of(log: &[StoredEntry], current: &ControllerConfig) -> Vec<sheet::Ste
 fn benchmark(v: &log::Verified) -> Benchmark {
     let pi = &v.pi_benchmark;
     Benchmark {
-        controller: pi.config.clone(),
+        // The sheet is a document (`Sheet::from_json` reads it back), its
+        // benchmark controller the scenario object: JSON at this edge.
+        controller: serde_json::to_value(&pi.config).unwrap_or(Value::Null),
         metrics: (&pi.metrics).into(),
     }
 }
@@ -307,9 +308,10 @@ mod tests {
     }
 
     fn verify(param_set: i64) -> Value {
+        let (pi, design) = log::fixtures::pi_benchmark();
         json!({
-            "controller": {"config": {"kind": "msta"}, "metrics": metrics(1e-4, 2e-4)},
-            "pi_benchmark": {"config": {"kind": "pi", "kp": 4.0}, "design": {}, "metrics": metrics(3e-4, 5e-4)},
+            "controller": {"config": log::fixtures::msta(), "metrics": metrics(1e-4, 2e-4)},
+            "pi_benchmark": {"config": pi, "design": design, "metrics": metrics(3e-4, 5e-4)},
             "ratio_to_pi": {"rms_error": null, "max_error": null},
             "param_set": param_set
         })

@@ -5,7 +5,6 @@
 use axum::Json;
 use axum::extract::State;
 use serde::Serialize;
-use serde_json::Value;
 use utoipa::ToSchema;
 
 use super::error::{ApiError, ErrorBody};
@@ -21,8 +20,9 @@ use crate::state::AppState;
 pub struct Evaluation {
     /// The parameter set that produced the metrics.
     pub param_set: i64,
-    #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub controller: Value,
+    /// The controller that ran: the session's, validated (every field,
+    /// defaults filled in).
+    pub controller: sim_core::control::ControllerConfig,
     pub metrics: sim_core::metrics::Metrics,
 }
 
@@ -36,8 +36,8 @@ pub async fn evaluate(
 ) -> Result<Json<Evaluation>, ApiError> {
     let rec = sessions::get(&state, &id).await?;
     let scenario = validated_for_batch(&state, &rec.scenario, "scenario")?;
+    let controller = scenario.controller.clone();
     let run = batch(&state, move || engine::run_batch(&scenario, 1, 0)).await?;
-    let controller = engine::controller_of(&rec.scenario);
     let entry = LogEvent::Evaluation(log::Evaluated {
         controller: controller.clone(),
         metrics: run.metrics.clone(),

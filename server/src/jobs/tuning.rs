@@ -6,7 +6,6 @@
 //! `robustness`) before the job reports `done`.
 
 use serde::Deserialize;
-use serde_json::Value;
 use sim_core::Scenario;
 use sim_core::control::ControllerConfig;
 use sim_core::tuning::{
@@ -68,7 +67,7 @@ pub fn start_for_session(
     rec: &SessionRecord,
     scenario: Scenario,
 ) -> Result<JobStatus, TuningError> {
-    let current = serde_json::to_value(&scenario.controller).unwrap_or(Value::Null);
+    let current = scenario.controller.clone();
     match &mut req {
         JobRequest::Sweep(SweepJob { step, base, .. }) => {
             // A program the valve cannot follow has no good parameters (issue #11).
@@ -147,7 +146,7 @@ fn session_base(c: &ControllerConfig, step: Step) -> Result<MstaParams, TuningEr
 struct SessionLog {
     session_id: String,
     param_set: i64,
-    controller: Value,
+    controller: ControllerConfig,
 }
 
 impl SessionLog {

@@ -681,10 +681,16 @@ mod tests {
             .call(|conn| {
                 // Metrics as the server logged them before issue #14.
                 let m = crate::log::fixtures::METRICS_BEFORE_ISSUE_14;
+                let c = crate::log::fixtures::msta();
+                let (pi, design) = crate::log::fixtures::pi_benchmark();
                 let verify = format!(
-                    r#"{{"controller":{{"config":{{"kind":"msta"}},"metrics":{m}}},"pi_benchmark":{{"config":{{"kind":"pi"}},"design":{{}},"metrics":{m}}},"ratio_to_pi":{{"max_error":null,"rms_error":0.5}}}}"#
+                    r#"{{"controller":{{"config":{c},"metrics":{m}}},"pi_benchmark":{{"config":{pi},"design":{design},"metrics":{m}}},"ratio_to_pi":{{"max_error":null,"rms_error":0.5}}}}"#
                 );
                 let cycle = format!(r#"{{"cycle":4,"metrics":{m}}}"#);
+                // An evaluation logged the section as the user sent it.
+                let sent = r#"{"kind":"msta","gamma_bar":4,"delta":8}"#;
+                let evaluation = format!(r#"{{"controller":{sent},"metrics":{m}}}"#);
+                let unknown = format!(r#"{{"controller":{{"kind":"pid","kp":1}},"metrics":{m}}}"#);
                 conn.execute_batch(
                     r#"INSERT INTO log (session_id, seq, t_ms, kind, param_set, data) VALUES
                     ('a', 2, 5, 'wizard', 1, '{"from":"setup","to":"step1"}'),
@@ -693,8 +699,9 @@ mod tests {
                 )?;
                 conn.execute(
                     "INSERT INTO log (session_id, seq, t_ms, kind, param_set, data) VALUES
-                     ('a', 3, 6, 'verify', 1, ?1), ('a', 6, 9, 'cycle_metrics', 1, ?2)",
-                    params![verify, cycle],
+                     ('a', 3, 6, 'verify', 1, ?1), ('a', 6, 9, 'cycle_metrics', 1, ?2),
+                     ('a', 7, 10, 'evaluation', 1, ?3), ('a', 8, 11, 'evaluation', 1, ?4)",
+                    params![verify, cycle, evaluation, unknown],
                 )?;
                 Ok(())
             })
@@ -730,6 +737,23 @@ mod tests {
         assert_eq!(wire[2]["data"], json!({"text": "from a newer server"}));
         assert_eq!(wire[3]["data"], json!("not an object"));
         assert_eq!(wire[1]["data"]["ratio_to_pi"]["max_error"], json!(null));
+        // The section as sent reads as the controller that ran (defaults
+        // filled in); a kind this server does not have stays as stored.
+        assert!(
+            matches!(&e[5].event, LogEvent::Evaluation(v) if v.controller.kind() == "msta"
+            && v.metrics.samples == 11000),
+            "{:?}",
+            e[5].event
+        );
+        assert_eq!(wire[5]["data"]["controller"]["error_unit_m"], json!(0.001));
+        assert_eq!(
+            (e[6].event.kind(), e[6].event.kind_name()),
+            (None, "evaluation")
+        );
+        assert_eq!(
+            wire[6]["data"]["controller"],
+            json!({"kind": "pid", "kp": 1})
+        );
     }
 
     #[tokio::test]

@@ -12,7 +12,7 @@
 //! (5° reserved for the integrator) unreachable at 8.5 dB, the smallest GM
 //! that reaches it is used instead and the design is flagged `meets_spec = false`.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::LinearError;
 use super::loops::{LoopOptions, pi_tf, plant_path};
@@ -49,7 +49,7 @@ impl MarginSpec {
 }
 
 /// Margins of one direction of motion.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct DirectionalMargins {
     pub direction: Direction,
@@ -57,7 +57,7 @@ pub struct DirectionalMargins {
 }
 
 /// A designed PI (benchmark or PI-AGC).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct PiDesign {
     pub kp: f64,

@@ -3,7 +3,7 @@
 //! (2.100) and the PI-AGC (3.42) on the compensated drive (3.40).
 //! The velocity feed forward ẋ_R/K_f acts outside the loop and is left out.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::LinearError;
 use super::model::{Direction, LinearModel};
@@ -13,7 +13,7 @@ use crate::error::ScenarioError;
 use crate::params::{ValveDynamics, ValveOrder};
 
 /// What the loop model includes besides the controller and H1(s).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct LoopOptions {
     /// Spool dynamics of SPEC §3.2 (first-order ω_v2 and second-order ω_v1, ζ_v stages).

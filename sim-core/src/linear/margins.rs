@@ -10,14 +10,14 @@
 
 use std::f64::consts::{PI, TAU};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::LinearError;
 use super::poly::Poly;
 use super::tf::TransferFunction;
 
 /// Stability margins of an open loop L(s) (negative feedback).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Margins {
     /// −20·log10|L(jω_pc)|, dB; `None` if the phase never reaches −180° (infinite).

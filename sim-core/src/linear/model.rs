@@ -4,7 +4,7 @@
 //! (2.96) and the AGC-compensated variant (3.40).
 
 use nalgebra::{Complex, Matrix3, Vector3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::LinearError;
 use super::facts;
@@ -16,7 +16,7 @@ use crate::params::PlantParams;
 pub const DEFAULT_OPENING: f64 = 0.01;
 
 /// Direction of motion at the operating point (selects the branch of (2.87)).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Direction {
@@ -40,7 +40,7 @@ impl Direction {
 }
 
 /// Which valve flow gain enters K_q.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum FlowGainBasis {
