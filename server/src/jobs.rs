@@ -7,10 +7,10 @@
 //! session's log *before* it reports `done`, so a client that saw `done`
 //! finds the evidence in the log and a restart loses nothing that was
 //! reported finished. What the jobs compute: [`tuning`] (sweeps,
-//! commissioning, robustness) and [`identify`] (issue #12); measurement
-//! imports run through [`spawn`] too.
+//! commissioning, robustness), [`identify`] and [`import`] (issue #12).
 
 pub mod identify;
+pub mod import;
 pub mod tuning;
 
 use std::collections::HashMap;
@@ -68,7 +68,7 @@ pub enum JobError {
     #[error("the logged identification was not found")]
     LoggedResultMissing,
     #[error("the {0} job panicked")]
-    Panicked(&'static str),
+    Panicked(JobKind),
 }
 
 impl From<SimError> for JobError {
@@ -104,7 +104,7 @@ impl From<ScenarioError> for JobError {
 /// and `after` does not run.
 pub fn spawn<T, W, A, F>(
     state: &AppState,
-    kind: &'static str,
+    kind: JobKind,
     session_id: Option<String>,
     work: W,
     after: A,
@@ -146,17 +146,63 @@ where
     Ok(status)
 }
 
+/// What a job computes (`job` of its status).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobKind {
+    /// One step's parameter swept (`jobs::tuning`).
+    Sweep,
+    /// Steps 2–4, verification and robustness (as `hydrotune tune`).
+    Commission,
+    /// The controller (and the PI benchmark) on perturbed plants.
+    Robustness,
+    /// The twin fitted to measurements (`jobs::identify`).
+    Identify,
+    /// A measured trace parsed and stored (`jobs::import`).
+    Import,
+}
+
+impl JobKind {
+    /// The name on the wire (`job` of the status).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Sweep => "sweep",
+            Self::Commission => "commission",
+            Self::Robustness => "robustness",
+            Self::Identify => "identify",
+            Self::Import => "import",
+        }
+    }
+}
+
+impl std::fmt::Display for JobKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Where a job is (`state` of its status).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobState {
+    Running,
+    /// Finished with a `result`.
+    Done,
+    /// Cancelled (DELETE, the session deleted, shutdown): no result.
+    Cancelled,
+    /// Ended with an `error`.
+    Failed,
+}
+
 /// A job's state for `GET /api/v1/tuning/jobs/{id}`.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct JobStatus {
     pub id: String,
-    /// `sweep`, `commission`, `robustness`, `identify` or `import`.
-    pub job: String,
+    pub job: JobKind,
     /// The session the job belongs to (its result is logged there).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub session_id: Option<String>,
-    /// `running`, `done`, `cancelled` or `failed`.
-    pub state: String,
+    pub state: JobState,
     /// `{done, total, fraction, cancelled}` in simulation runs.
     pub progress: ProgressSnapshot,
     /// The result (when `done`): a sweep with its recommendation, a
@@ -191,14 +237,14 @@ pub struct CommissionResult {
 
 /// One job: what it is, how far it got and, once finished, its outcome.
 pub struct Job {
-    kind: &'static str,
+    kind: JobKind,
     session_id: Option<String>,
     pub progress: Progress,
     outcome: Mutex<Option<Result<JobResult, JobError>>>,
 }
 
 impl Job {
-    pub fn new(kind: &'static str, session_id: Option<String>) -> Arc<Self> {
+    pub fn new(kind: JobKind, session_id: Option<String>) -> Arc<Self> {
         Arc::new(Self {
             kind,
             session_id,
@@ -225,17 +271,17 @@ impl Job {
     pub fn status(&self, id: &str) -> JobStatus {
         let snap = self.progress.snapshot();
         let (state, result, error) = match self.outcome().clone() {
-            None => ("running", None, None),
-            Some(Ok(v)) => ("done", Some(v), None),
-            Some(Err(JobError::Cancelled)) => ("cancelled", None, None),
-            Some(Err(_)) if snap.cancelled => ("cancelled", None, None),
-            Some(Err(e)) => ("failed", None, Some(e.to_string())),
+            None => (JobState::Running, None, None),
+            Some(Ok(v)) => (JobState::Done, Some(v), None),
+            Some(Err(JobError::Cancelled)) => (JobState::Cancelled, None, None),
+            Some(Err(_)) if snap.cancelled => (JobState::Cancelled, None, None),
+            Some(Err(e)) => (JobState::Failed, None, Some(e.to_string())),
         };
         JobStatus {
             id: id.into(),
-            job: self.kind.into(),
+            job: self.kind,
             session_id: self.session_id.clone(),
-            state: state.into(),
+            state,
             progress: snap,
             result,
             error,
@@ -342,6 +388,8 @@ impl JobRegistry {
 
 #[cfg(test)]
 mod tests {
+    use serde_json::json;
+
     use super::*;
 
     /// A finished robustness check of nothing.
@@ -355,18 +403,18 @@ mod tests {
     #[test]
     fn a_full_table_forgets_the_oldest_finished_job() {
         let reg = JobRegistry::new(2);
-        let a = Job::new("sweep", None);
-        let b = Job::new("sweep", None);
+        let a = Job::new(JobKind::Sweep, None);
+        let b = Job::new(JobKind::Sweep, None);
         let ida = reg.register(a.clone()).unwrap();
         let idb = reg.register(b.clone()).unwrap();
         // Both running: no room.
         assert_eq!(
-            reg.register(Job::new("sweep", None)),
+            reg.register(Job::new(JobKind::Sweep, None)),
             Err(SpawnError::TableFull)
         );
         b.finish(Ok(result()));
         a.finish(Ok(result()));
-        let idc = reg.register(Job::new("sweep", None)).unwrap();
+        let idc = reg.register(Job::new(JobKind::Sweep, None)).unwrap();
         assert!(reg.find(&ida).is_none(), "a was registered first");
         assert!(reg.find(&idb).is_some());
         assert!(reg.find(&idc).is_some());
@@ -375,16 +423,16 @@ mod tests {
 
     #[test]
     fn status_follows_the_outcome() {
-        let job = Job::new("robustness", Some("s1".into()));
-        assert_eq!(job.status("j").state, "running");
+        let job = Job::new(JobKind::Robustness, Some("s1".into()));
+        assert_eq!(job.status("j").state, JobState::Running);
         job.progress.cancel();
         job.finish(Err(JobError::Run("a run stopped early".into())));
         assert_eq!(
             job.status("j").state,
-            "cancelled",
+            JobState::Cancelled,
             "cancelled, whatever it returned"
         );
-        let failed = Job::new("sweep", None);
+        let failed = Job::new(JobKind::Sweep, None);
         let diverged = SimError::Diverged {
             t_s: 2.0,
             what: "x_P".into(),
@@ -392,22 +440,26 @@ mod tests {
         failed.finish(Err(diverged.clone().into()));
         let s = failed.status("k");
         assert_eq!(
-            (s.state.as_str(), s.error),
-            ("failed", Some(diverged.to_string()))
+            (s.state, s.error),
+            (JobState::Failed, Some(diverged.to_string()))
         );
-        let done = Job::new("robustness", None);
+        let done = Job::new(JobKind::Robustness, None);
         done.finish(Ok(result()));
         let v = serde_json::to_value(done.status("d")).unwrap();
-        assert_eq!(v["state"], "done");
-        assert_eq!(v["result"]["controllers"], serde_json::json!([]));
+        // The wire names the enums keep (the strings before issue #16).
+        assert_eq!(
+            (&v["state"], &v["job"]),
+            (&json!("done"), &json!("robustness"))
+        );
+        assert_eq!(v["result"]["controllers"], json!([]));
         assert!(v.get("error").is_none());
     }
 
     #[test]
     fn deleting_a_session_cancels_only_its_running_jobs() {
         let reg = JobRegistry::new(8);
-        let mine = Job::new("sweep", Some("s1".into()));
-        let other = Job::new("sweep", Some("s2".into()));
+        let mine = Job::new(JobKind::Sweep, Some("s1".into()));
+        let other = Job::new(JobKind::Sweep, Some("s2".into()));
         reg.register(mine.clone()).unwrap();
         reg.register(other.clone()).unwrap();
         reg.cancel_session("s1");
@@ -418,12 +470,12 @@ mod tests {
     #[test]
     fn after_shutdown_cancelled_every_job_none_registers() {
         let reg = JobRegistry::new(8);
-        let running = Job::new("sweep", None);
+        let running = Job::new(JobKind::Sweep, None);
         reg.register(running.clone()).unwrap();
         reg.cancel_all();
         assert!(running.progress.is_cancelled());
         assert_eq!(
-            reg.register(Job::new("sweep", None)),
+            reg.register(Job::new(JobKind::Sweep, None)),
             Err(SpawnError::ShuttingDown)
         );
     }

@@ -18,12 +18,10 @@ use utoipa::{IntoParams, ToSchema};
 use super::error::{ApiError, ErrorBody};
 use super::extract::{ApiBytes, ApiPath, ApiQuery};
 use super::simulate::batch;
-use crate::jobs::{JobError, JobResult, JobStatus};
-use crate::log::{self, LogEvent};
+use crate::jobs::{JobStatus, import};
 use crate::sessions;
 use crate::state::AppState;
-use crate::store::measurements::{self, ImportedView, MeasurementInfo};
-use sim_core::tuning::Progress;
+use crate::store::measurements::{ImportedView, MeasurementInfo};
 
 /// Largest accepted upload: a 10⁶-row, eight-column PLC trend is ~60 MB.
 pub const MAX_UPLOAD_BYTES: usize = 96 * 1024 * 1024;
@@ -91,7 +89,7 @@ pub async fn create(
     let options = import_options(&q)?;
     let name = checked_name(q.name.as_deref())?;
     let imported = parse(&state, body, options).await?;
-    let info = store(&state, &id, name, q.map, imported).await?;
+    let info = import::store(&state.store, &id, name, q.map, imported).await?;
     Ok((
         StatusCode::CREATED,
         Json(ImportedView { measurement: info }),
@@ -143,29 +141,13 @@ pub async fn create_job(
     sessions::get(&state, &id).await?;
     let options = import_options(&q)?;
     let name = checked_name(q.name.as_deref())?;
-    let map = q.map;
-    let work = move |progress: &Progress| {
-        progress.add_total(body.len());
-        let mut seen = 0;
-        let imported = trace_import::import(&body, &options, &mut |p| {
-            progress.advance(p.bytes_read.saturating_sub(seen));
-            seen = seen.max(p.bytes_read);
-        })
-        .map_err(|e| JobError::Import(e.to_string()))?;
-        progress.advance(body.len().saturating_sub(seen));
-        Ok(imported)
+    let upload = import::Upload {
+        body,
+        options,
+        name,
+        map: q.map,
     };
-    let st = state.clone();
-    let sid = id.clone();
-    let after = move |_job: String, imported: trace_import::Imported| async move {
-        let info = store(&st, &sid, name, map, imported)
-            .await
-            .map_err(|e| JobError::Import(e.body.message))?;
-        Ok(JobResult::Import(Box::new(ImportedView {
-            measurement: info,
-        })))
-    };
-    let status = crate::jobs::spawn(&state, "import", Some(id), work, after)?;
+    let status = import::start(&state, id, upload)?;
     Ok(super::tuning::accepted(status))
 }
 
@@ -211,59 +193,6 @@ pub fn import_error(e: ImportError) -> ApiError {
             }
         }
         _ => ApiError::unprocessable("invalid_measurement", e.to_string()),
-    }
-}
-
-/// Store the trace and log it in one transaction.
-async fn store(
-    state: &AppState,
-    id: &str,
-    name: String,
-    map: String,
-    imported: trace_import::Imported,
-) -> Result<MeasurementInfo, ApiError> {
-    let report = serde_json::to_value(&imported.report).map_err(ApiError::internal)?;
-    let trace = imported.trace;
-    let out = state
-        .store
-        .modify(
-            id.to_string(),
-            Box::new(move |tx, rec| {
-                let next: i64 = tx.query_row(
-                    "SELECT COALESCE(MAX(id), 0) + 1 FROM measurements WHERE session_id = ?1",
-                    [&rec.id],
-                    |r| r.get(0),
-                )?;
-                let name = if name.trim().is_empty() {
-                    format!("measurement {next}")
-                } else {
-                    name
-                };
-                let mid = measurements::insert(tx, &rec.id, &name, &map, &report, &trace)?;
-                let entry = LogEvent::Measurement(log::MeasurementImported {
-                    measurement: mid,
-                    name: name.clone(),
-                    samples: trace.len(),
-                    duration_s: trace.duration_s(),
-                    map: map.clone(),
-                    issues: report["counts"].clone(),
-                });
-                let info = MeasurementInfo {
-                    id: mid,
-                    name,
-                    created_ms: crate::store::now_ms(),
-                    map,
-                    samples: trace.len() as i64,
-                    report,
-                };
-                Ok::<_, crate::store::StoreError>((info, vec![entry]))
-            }),
-        )
-        .await?;
-    match out {
-        None => Err(ApiError::not_found("session")),
-        Some(Err(e)) => Err(e.into()),
-        Some(Ok((_, info))) => Ok(info),
     }
 }
 

@@ -13,7 +13,7 @@ use sim_core::measured::MeasuredTrace;
 use sim_core::tuning::Progress;
 use utoipa::ToSchema;
 
-use super::{JobError, JobResult, JobStatus, SpawnError};
+use super::{JobError, JobKind, JobResult, JobStatus, SpawnError};
 use crate::calibration::{self, MeasurementRef};
 use crate::log::{LogEvent, LogKind};
 use crate::state::AppState;
@@ -76,7 +76,7 @@ pub fn start(
     let after = move |job_id: String, out: Fitted| {
         log_identification(store, at, job_id, out, fit_refs, held_refs)
     };
-    super::spawn(state, "identify", Some(rec.id.clone()), work, after)
+    super::spawn(state, JobKind::Identify, Some(rec.id.clone()), work, after)
 }
 
 /// What the identification job computed.

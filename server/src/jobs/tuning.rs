@@ -16,7 +16,7 @@ use sim_core::tuning::{
 use thiserror::Error;
 use utoipa::ToSchema;
 
-use super::{CommissionResult, JobError, JobResult, JobStatus, SpawnError};
+use super::{CommissionResult, JobError, JobKind, JobResult, JobStatus, SpawnError};
 use crate::log::{self, LogEvent, SweepOutcome};
 use crate::state::AppState;
 use crate::store::SessionRecord;
@@ -120,11 +120,11 @@ fn yes() -> bool {
 }
 
 impl JobRequest {
-    pub fn kind(&self) -> &'static str {
+    pub fn kind(&self) -> JobKind {
         match self {
-            Self::Sweep(_) => "sweep",
-            Self::Commission { .. } => "commission",
-            Self::Robustness { .. } => "robustness",
+            Self::Sweep(_) => JobKind::Sweep,
+            Self::Commission { .. } => JobKind::Commission,
+            Self::Robustness { .. } => JobKind::Robustness,
         }
     }
 }
@@ -409,7 +409,7 @@ fn sweep(step: Step, values: &[f64]) -> JobRequest {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::jobs::Job;
+    use crate::jobs::{Job, JobState};
 
     fn scenario() -> Scenario {
         let doc = sim_core::presets::scenario_document("axis2_tc1").expect("preset");
@@ -438,13 +438,13 @@ mod tests {
 
     #[test]
     fn a_cancelled_sweep_stops_with_an_error() {
-        let job = Job::new("sweep", None);
+        let job = Job::new(JobKind::Sweep, None);
         job.progress.cancel();
         let req = sweep(Step::Delta, &[100.0, 8.0]);
         let out = execute(req, &scenario(), &job.progress);
         assert_eq!(out.as_ref().err(), Some(&JobError::Cancelled));
         job.finish(out);
-        assert_eq!(job.status("j").state, "cancelled");
+        assert_eq!(job.status("j").state, JobState::Cancelled);
     }
 
     #[test]
