@@ -299,11 +299,9 @@ fn apply_after(state: &AppState, rec: &SessionRecord, after: After) {
         return;
     };
     if let Some(sc) = after.new_controller {
-        let json = engine::controller_of(&rec.scenario);
         h.send(Command::SetController {
             param_set: rec.param_set,
             config: sc.controller,
-            json,
         });
     }
     if let Some(s) = after.speed {
@@ -444,7 +442,7 @@ pub async fn ensure_live(state: &AppState, id: &str) -> Result<Attached, Session
         sample_rate_hz: limits.sample_rate_hz,
         frame_rate_hz: limits.frame_rate_hz,
         idle_timeout: Duration::from_secs(limits.idle_timeout_s),
-        controller: engine::controller_of(&rec.scenario),
+        controller: scenario.controller.clone(),
     };
     let store = state.store.clone();
     let sid = rec.id.clone();

@@ -247,7 +247,7 @@ impl Viewer {
         let hello = ServerMsg::Hello {
             session_id: self.handle.session_id().to_string(),
             param_set: status.param_set,
-            controller: self.handle.controller_json(),
+            controller: self.handle.controller(),
             columns: COLUMNS,
             sample_rate_hz: self.handle.sample_rate_hz(),
             frame_rate_hz: self.handle.frame_rate_hz(),

@@ -142,6 +142,54 @@ async fn a_viewer_over_channels_gets_hello_frames_and_applies_commands() {
     };
     let hello = next_of("hello").await;
     assert_eq!(hello["columns"].as_array().unwrap().len(), 9);
+    // The validated controller in force, its defaults filled in (#16).
+    let scenario = sim_core::presets::scenario_document("axis2_tc1_msta").unwrap();
+    let typed: sim_core::control::ControllerConfig =
+        serde_json::from_value(scenario["controller"].clone()).unwrap();
+    assert_eq!(hello["controller"], serde_json::to_value(&typed).unwrap());
+    assert!(hello["controller"]["error_unit_m"].is_number(), "{hello}");
+    next_of("frame").await;
+    // A controller that is not one is answered with the field (or, where
+    // serde's buffering of the tagged section loses the path, the section
+    // and a message naming the field); the run goes on.
+    for (bad, field, says) in [
+        (
+            json!({"kind": "msta", "gamma_bar": -1.0, "delta": 8.0}),
+            "controller.gamma_bar",
+            "got -1",
+        ),
+        (
+            json!({"kind": "warp"}),
+            "controller.kind",
+            "unknown variant `warp`",
+        ),
+        (
+            json!({"kind": "msta", "gamma_barr": 4.0, "delta": 8.0}),
+            "controller",
+            "`gamma_barr`",
+        ),
+        (
+            json!({"kind": "msta", "delta": 8.0}),
+            "controller",
+            "missing field `gamma_bar`",
+        ),
+        (
+            json!({"kind": "msta", "gamma_bar": "4", "delta": 8.0}),
+            "controller",
+            "expected f64",
+        ),
+        (json!(null), "controller", "invalid type: null"),
+    ] {
+        let cmd = json!({"type": "set_controller", "controller": bad});
+        in_tx.send(Incoming::Text(cmd.to_string())).unwrap();
+        let e = next_of("error").await;
+        assert_eq!(
+            (e["code"].as_str(), e["field"].as_str()),
+            (Some("invalid_scenario"), Some(field)),
+            "{e}"
+        );
+        assert!(e["message"].as_str().unwrap().contains(says), "{e}");
+    }
     next_of("frame").await;
     let cmd = json!({"type": "set_controller", "controller": {"kind": "open_loop", "command": [[0.0, 0.1]]}});
     in_tx.send(Incoming::Text(cmd.to_string())).unwrap();

@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use sim_core::control::ControllerConfig;
 
 /// Trace columns of a frame, in this order (SPEC §7 names).
 pub const COLUMNS: [&str; 9] = [
@@ -62,7 +63,8 @@ pub enum ServerMsg {
     Hello {
         session_id: String,
         param_set: i64,
-        controller: Value,
+        /// The validated controller in force (SPEC §7 table, every field).
+        controller: ControllerConfig,
         columns: [&'static str; 9],
         sample_rate_hz: u32,
         frame_rate_hz: u32,
@@ -90,7 +92,10 @@ pub enum ServerMsg {
         metrics: sim_core::metrics::Metrics,
     },
     /// A new controller parameter set is in force from the next control sample.
-    Controller { param_set: i64, controller: Value },
+    Controller {
+        param_set: i64,
+        controller: ControllerConfig,
+    },
     /// State of the live simulation (on change and about once per second).
     Status {
         state: LiveState,
@@ -138,6 +143,9 @@ pub enum LiveState {
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ClientMsg {
     /// New controller parameters (same rules as `PATCH {"controller": …}`).
+    /// JSON here, read into the type by the session change like a PATCH's,
+    /// so a bad field is answered with its path (`controller.delta`), which
+    /// serde's untagged buffering of this internally tagged message loses.
     SetController { controller: Value },
     /// New speed-up of the live simulation.
     SetSpeed { speed: f64 },

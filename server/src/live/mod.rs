@@ -13,7 +13,6 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 
-use serde_json::Value;
 use sim_core::Sample;
 use sim_core::control::ControllerConfig;
 use sim_core::metrics::Metrics;
@@ -49,8 +48,6 @@ pub enum Command {
     SetController {
         param_set: i64,
         config: ControllerConfig,
-        /// The controller as JSON, echoed to viewers.
-        json: Value,
     },
     SetSpeed(f64),
     Stop(StopReason),
@@ -68,8 +65,8 @@ pub struct StatusSnapshot {
     pub cycles: u64,
     /// How the run ended (`None` while it starts or runs).
     pub end: Option<RunEnd>,
-    /// The controller section in force (for a new viewer's `hello`).
-    pub controller: Value,
+    /// The controller in force (for a new viewer's `hello`).
+    pub controller: ControllerConfig,
 }
 
 impl StatusSnapshot {
@@ -194,7 +191,8 @@ impl LiveHandle {
         self.info.frame_rate_hz
     }
 
-    pub fn controller_json(&self) -> Value {
+    /// The controller in force.
+    pub fn controller(&self) -> ControllerConfig {
         self.status.borrow().controller.clone()
     }
 

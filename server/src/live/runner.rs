@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::Duration;
 
-use serde_json::Value;
+use sim_core::control::ControllerConfig;
 use sim_core::metrics::Metrics;
 use tokio::sync::{broadcast, watch};
 
@@ -27,8 +27,8 @@ pub struct RunnerConfig {
     pub sample_rate_hz: u32,
     pub frame_rate_hz: u32,
     pub idle_timeout: Duration,
-    /// The controller section in force, as JSON.
-    pub controller: Value,
+    /// The controller in force (validated).
+    pub controller: ControllerConfig,
 }
 
 impl RunnerConfig {
@@ -138,12 +138,8 @@ impl Runner {
                 Ok(Command::SetController { param_set, .. }) if param_set < self.cfg.param_set => {
                     // A change that the database ordered before the one in force.
                 }
-                Ok(Command::SetController {
-                    param_set,
-                    config,
-                    json,
-                }) => {
-                    if let Err(e) = self.change_controller(param_set, &config, json) {
+                Ok(Command::SetController { param_set, config }) => {
+                    if let Err(e) = self.change_controller(param_set, config) {
                         return Some(RunEnd::Failed(e));
                     }
                 }
@@ -160,18 +156,17 @@ impl Runner {
     fn change_controller(
         &mut self,
         param_set: i64,
-        config: &sim_core::control::ControllerConfig,
-        json: Value,
+        config: ControllerConfig,
     ) -> Result<(), LivePlantError> {
         // Samples of the old set go out before the new set applies.
         self.flush_frame();
-        self.plant.set_controller(config)?;
+        self.plant.set_controller(&config)?;
         self.cfg.param_set = param_set;
-        self.cfg.controller = json.clone();
         self.send(&ServerMsg::Controller {
             param_set,
-            controller: json,
+            controller: config.clone(),
         });
+        self.cfg.controller = config;
         self.publish_status(None);
         Ok(())
     }

@@ -78,7 +78,7 @@ fn cfg(speed: f64, idle: Duration) -> RunnerConfig {
         sample_rate_hz: 100,
         frame_rate_hz: 50,
         idle_timeout: idle,
-        controller: json!({"kind": "pi_agc", "kp": 5.0, "ki": 0.0}),
+        controller: kp(5.0),
     }
 }
 
@@ -199,10 +199,13 @@ async fn frames_are_decimated_and_tagged_and_changes_apply() {
     assert!(live.handle.send(Command::SetController {
         param_set: 7,
         config: kp(40.0),
-        json: json!({"kp": 40})
     }));
     let c = next_of_type(&mut rx, &clock, "controller").await;
     assert_eq!(c["param_set"], 7);
+    // The controller in force, every field (SPEC §7 table) as viewers read it.
+    let sent = json!({"kind": "pi_agc", "kp": 40.0, "ki": 0.0, "integral_window_m": 0.0, "compensator": "agc"});
+    assert_eq!(c["controller"], sent);
+    assert_eq!(live.handle.controller(), kp(40.0), "a new viewer's hello");
     // Every later frame carries set 7 and its samples show the new gain (u = k).
     let f = next_of_type(&mut rx, &clock, "frame").await;
     assert_eq!(f["param_set"], 7);
@@ -292,7 +295,6 @@ async fn a_cycle_with_a_parameter_change_counts_for_no_set() {
     live.handle.send(Command::SetController {
         param_set: 7,
         config: kp(40.0),
-        json: json!({"kp": 40}),
     });
     next_of_type(&mut rx, &clock, "controller").await;
     let first = next_of_type(&mut rx, &clock, "cycle").await;
@@ -376,7 +378,6 @@ async fn a_rejected_controller_fails_the_run_with_a_typed_error() {
     live.handle.send(Command::SetController {
         param_set: 2,
         config: ControllerConfig::OpenLoop { command: vec![] },
-        json: json!({}),
     });
     let last = until_end(&mut rx, &clock).await;
     match &last.end {
@@ -519,7 +520,7 @@ async fn live_frames_carry_rho_which_learns_a_valve_gain_error_only_when_on() {
     let drive = DriveModel::from_plant(&s.plant);
     s.plant.valve.k_va *= 0.85;
     let mut c = cfg(100.0, Duration::from_secs(600));
-    c.controller = json!({"kind": "msta", "adaptation": {}});
+    c.controller = tc1_msta(true);
     let factory: PlantFactory = Box::new(move || {
         crate::engine::SimPlant::with_drive(&s, drive).map(|p| Box::new(p) as Box<dyn LivePlant>)
     });
@@ -537,7 +538,6 @@ async fn live_frames_carry_rho_which_learns_a_valve_gain_error_only_when_on() {
     assert!(live.handle.send(Command::SetController {
         param_set: 2,
         config: tc1_msta(false),
-        json: json!({"kind": "msta"}),
     }));
     next_of_type(&mut rx, &clock, "controller").await;
     let (flags, rho) = rho_until_cycles(&mut rx, &clock, 1).await;
@@ -549,7 +549,6 @@ async fn live_frames_carry_rho_which_learns_a_valve_gain_error_only_when_on() {
     assert!(live.handle.send(Command::SetController {
         param_set: 3,
         config: tc1_msta(true),
-        json: json!({"kind": "msta", "adaptation": {}}),
     }));
     next_of_type(&mut rx, &clock, "controller").await;
     // The pass of the change is partial: one whole pass after it.
