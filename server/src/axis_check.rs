@@ -5,8 +5,8 @@
 //! wizard's step 1 and the tuning assist, with the way out in words.
 
 use serde::Serialize;
-use serde_json::Value;
 use sim_core::Scenario;
+use sim_core::scenario::raw::{RawScenario, RawSim};
 use utoipa::ToSchema;
 use valve_catalog::sizing::MARGIN_SHARE;
 
@@ -56,8 +56,9 @@ impl Warning {
     }
 }
 
-/// Check a validated scenario (its document gives the ratings).
-pub fn check(doc: &Value, sc: &Scenario, cat: &valve_catalog::Catalog) -> AxisLimits {
+/// Check a validated scenario; its document says which settings the user
+/// gave (a stale one is warned about, a default is not).
+pub fn check(doc: &RawScenario, sc: &Scenario, cat: &valve_catalog::Catalog) -> AxisLimits {
     let (v_ext, v_ret) = engine::peak_speeds(&sc.reference, sc.sim.control_period_s);
     let (sizing, mut warnings) = engine::sizing(sc, v_ext, -v_ret);
     let side = |extend: bool| {
@@ -76,7 +77,7 @@ pub fn check(doc: &Value, sc: &Scenario, cat: &valve_catalog::Catalog) -> AxisLi
     let utilisation = [util(true), util(false)];
     warnings.extend(pressure_warnings(sc, cat));
     warnings.extend(relief_warnings(sc));
-    warnings.extend(stale_warnings(doc, sc));
+    warnings.extend(stale_warnings(&doc.sim, sc));
     AxisLimits {
         blocker: blocker(sc, peak, capacity, utilisation),
         peak_mm_s: peak,
@@ -87,9 +88,13 @@ pub fn check(doc: &Value, sc: &Scenario, cat: &valve_catalog::Catalog) -> AxisLi
 }
 
 /// The blocker of a document, if it validates and the program is too fast.
-pub fn blocker_of(doc: &Value, resolver: &dyn sim_core::ValveResolver) -> Option<Blocker> {
-    let sc = engine::validate(doc, resolver).ok()?;
-    check(doc, &sc, valve_catalog::Catalog::builtin()).blocker
+pub fn blocker_of(
+    doc: &(impl engine::Document + ?Sized),
+    resolver: &dyn sim_core::ValveResolver,
+) -> Option<Blocker> {
+    let raw = doc.raw().ok()?;
+    let sc = Scenario::from_raw(&raw, resolver).ok()?;
+    check(&raw, &sc, valve_catalog::Catalog::builtin()).blocker
 }
 
 fn blocker(sc: &Scenario, peak: [f64; 2], cap: [f64; 2], util: [f64; 2]) -> Option<Blocker> {
@@ -211,10 +216,10 @@ fn relief_warnings(sc: &Scenario) -> Vec<Warning> {
 
 /// `sim.initial_position_m` / `sim.duration_s` that no longer fit the program
 /// (switching programs used to keep the old ones, issue #11).
-fn stale_warnings(doc: &Value, sc: &Scenario) -> Vec<Warning> {
+fn stale_warnings(given: &RawSim, sc: &Scenario) -> Vec<Warning> {
     let mut out = Vec::new();
     let off = (sc.sim.initial_position_m - sc.reference.start_m).abs();
-    if doc["sim"]["initial_position_m"].is_number() && off > 1e-3 {
+    if given.initial_position_m.is_some() && off > 1e-3 {
         out.push(Warning::new(
             "initial_position_off_program",
             format!(
@@ -225,7 +230,7 @@ fn stale_warnings(doc: &Value, sc: &Scenario) -> Vec<Warning> {
         ));
     }
     let pass = sc.reference.duration_s();
-    if doc["sim"]["duration_s"].is_number() && sc.sim.duration_s + 1e-9 < pass {
+    if given.duration_s.is_some() && sc.sim.duration_s + 1e-9 < pass {
         out.push(Warning::new(
             "duration_shorter_than_program",
             format!(
@@ -283,12 +288,16 @@ fn round(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde_json::json;
+    use serde_json::{Value, json};
 
     fn preset(name: &str) -> (Value, Scenario) {
         let doc = sim_core::presets::scenario_document(name).expect("preset");
         let sc = Scenario::from_value(doc.clone(), &sim_core::NoCatalog).expect("valid");
         (doc, sc)
+    }
+
+    fn raw(doc: &Value) -> RawScenario {
+        RawScenario::from_value(doc).expect("a document")
     }
 
     /// (4.29)/(4.30) on the seed's 4WRTE (slew 15/s, τ_vd 21 ms, (4.27)):
@@ -363,7 +372,7 @@ mod tests {
     fn the_seed_programs_are_not_blocked() {
         for name in ["axis2_tc1", "axis3_tc3"] {
             let (doc, sc) = preset(name);
-            let l = check(&doc, &sc, valve_catalog::Catalog::builtin());
+            let l = check(&raw(&doc), &sc, valve_catalog::Catalog::builtin());
             assert!(l.blocker.is_none(), "{name}: {:?}", l.blocker);
         }
     }
@@ -379,7 +388,7 @@ mod tests {
             {"type": "quintic", "to_m": 0.1, "duration_s": 1.3}]});
         doc["sim"] = json!({});
         let sc = Scenario::from_value(doc.clone(), &sim_core::NoCatalog).expect("valid");
-        let b = check(&doc, &sc, valve_catalog::Catalog::builtin())
+        let b = check(&raw(&doc), &sc, valve_catalog::Catalog::builtin())
             .blocker
             .expect("blocked");
         assert!(
@@ -400,7 +409,7 @@ mod tests {
         doc["axis"]["cylinder"]["rated_pressure_pa"] = json!(100e5);
         doc["sim"]["initial_position_m"] = json!(0.1);
         let sc = Scenario::from_value(doc.clone(), &sim_core::NoCatalog).expect("valid");
-        let codes: Vec<String> = check(&doc, &sc, valve_catalog::Catalog::builtin())
+        let codes: Vec<String> = check(&raw(&doc), &sc, valve_catalog::Catalog::builtin())
             .warnings
             .iter()
             .map(|w| w.code.clone())

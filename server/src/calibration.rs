@@ -11,6 +11,7 @@ use rusqlite::{Transaction, params};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use sim_core::identify::Estimate;
+use sim_core::scenario::raw::RawAxis;
 use utoipa::ToSchema;
 
 use crate::log::{Calibrated, CalibrationReverted, Identified, LogEvent, LogKind};
@@ -169,7 +170,7 @@ pub fn in_force(
     let Some((seq, t_ms, c)) = newest_unreverted(tx, &rec.id)? else {
         return Ok(None);
     };
-    if Some(&c.axis_after) != rec.scenario.get("axis") {
+    if !is_axis(rec, &c.axis_after) {
         return Ok(None);
     }
     let id = identification_at(tx, &rec.id, c.identification)?;
@@ -208,11 +209,10 @@ pub fn accept(
     if !data.converged {
         return Err(SessionError::NotConverged);
     }
-    let current = rec.scenario.get("axis").cloned().unwrap_or(Value::Null);
-    if data.axis_before != current {
+    if !is_axis(rec, &data.axis_before) {
         return Err(SessionError::AxisChangedSinceIdentification);
     }
-    rec.scenario["axis"] = data.axis_after.clone();
+    let current = set_axis(rec, &data.axis_after)?;
     let info = info(None, seq, t_ms, Some(&data));
     let entry = LogEvent::Calibration(Box::new(Calibrated {
         identification: seq,
@@ -224,16 +224,35 @@ pub fn accept(
     Ok((info, entry))
 }
 
+/// Is `axis` (a logged section) the session's axis? Compared as typed
+/// values, so key order and 1 against 1.0 do not count.
+fn is_axis(rec: &SessionRecord, axis: &Value) -> bool {
+    let logged = RawAxis::deserialize(axis).ok();
+    logged.is_some() && logged.as_ref() == rec.scenario.axis()
+}
+
+/// Install `axis` (a logged section, checked by [`is_axis`] against the
+/// other end of the change) and return the axis it replaced, as JSON.
+fn set_axis(rec: &mut SessionRecord, axis: &Value) -> Result<Value, SessionError> {
+    let new = RawAxis::deserialize(axis).map_err(StoreError::from)?;
+    let slot = rec
+        .scenario
+        .axis_mut()
+        .ok_or(SessionError::AxisChangedSinceIdentification)?;
+    let old = std::mem::replace(slot, new);
+    Ok(serde_json::to_value(old).map_err(StoreError::from)?)
+}
+
 /// Revert the newest unreverted calibration: the axis it replaced returns.
 pub fn revert(
     tx: &Transaction<'_>,
     rec: &mut SessionRecord,
 ) -> Result<(Value, LogEvent), SessionError> {
     let (seq, _, c) = newest_unreverted(tx, &rec.id)?.ok_or(SessionError::NoCalibration)?;
-    if Some(&c.axis_after) != rec.scenario.get("axis") {
+    if !is_axis(rec, &c.axis_after) {
         return Err(SessionError::AxisEditedSinceCalibration);
     }
-    rec.scenario["axis"] = c.axis_before.clone();
+    set_axis(rec, &c.axis_before)?;
     let entry = LogEvent::CalibrationReverted(CalibrationReverted {
         calibration: seq,
         axis_restored: c.axis_before.clone(),

@@ -4,6 +4,7 @@
 //! of the wizard's steps. Everything here is synchronous and CPU-bound:
 //! callers run it on a live thread or under `spawn_blocking`.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use serde::Serialize;
@@ -12,12 +13,14 @@ use sim_core::control::{ControllerConfig, GainCompensator, Measurement};
 use sim_core::linear::{self, AnalysisReport, AnalysisRequest, LinearError};
 use sim_core::metrics::{Metrics, MetricsAccumulator};
 use sim_core::reference::ReferenceProgram;
+use sim_core::scenario::raw::RawScenario;
 use sim_core::{RunOptions, Sample, Scenario, ScenarioError, SimError, Simulation, ValveResolver};
 use thiserror::Error;
 use utoipa::ToSchema;
 
 use crate::axis_check::Warning;
 use crate::live::{LivePlant, LivePlantError};
+use crate::store::SessionScenario;
 
 /// The built-in valve catalogue as a resolver for `axis.valve.catalog_id`.
 struct Builtin;
@@ -33,23 +36,37 @@ pub fn resolver() -> Arc<dyn ValveResolver + Send + Sync> {
     Arc::new(Builtin)
 }
 
-/// Validate a scenario document (SPEC §7).
-pub fn validate(doc: &Value, resolver: &dyn ValveResolver) -> Result<Scenario, ScenarioError> {
-    Scenario::from_value(doc.clone(), resolver)
+/// A scenario document to validate: the JSON of a request (the edge) or a
+/// session's typed document.
+pub trait Document {
+    /// The document's serde form, or why it is not one (with the JSON path).
+    fn raw(&self) -> Result<Cow<'_, RawScenario>, ScenarioError>;
 }
 
-/// The document with its `controller` replaced.
-pub fn with_controller(doc: &Value, controller: &Value) -> Value {
-    let mut d = doc.clone();
-    if let Some(obj) = d.as_object_mut() {
-        obj.insert("controller".into(), controller.clone());
+impl Document for Value {
+    fn raw(&self) -> Result<Cow<'_, RawScenario>, ScenarioError> {
+        RawScenario::from_value(self).map(Cow::Owned)
     }
-    d
 }
 
-/// The document's controller section (`null` if absent).
-pub fn controller_of(doc: &Value) -> Value {
-    doc.get("controller").cloned().unwrap_or(Value::Null)
+impl Document for RawScenario {
+    fn raw(&self) -> Result<Cow<'_, RawScenario>, ScenarioError> {
+        Ok(Cow::Borrowed(self))
+    }
+}
+
+impl Document for SessionScenario {
+    fn raw(&self) -> Result<Cow<'_, RawScenario>, ScenarioError> {
+        SessionScenario::raw(self)
+    }
+}
+
+/// Validate a scenario document (SPEC §7).
+pub fn validate(
+    doc: &(impl Document + ?Sized),
+    resolver: &dyn ValveResolver,
+) -> Result<Scenario, ScenarioError> {
+    Scenario::from_raw(&*doc.raw()?, resolver)
 }
 
 /// sim-core's `Simulation` cycling its reference program (SPEC §8 live
@@ -201,7 +218,7 @@ pub struct BatchLimits {
 /// cost model: the run costs one controller + plant step per control
 /// period, so duration ÷ period is its CPU time to a constant.
 pub fn validate_for_batch(
-    doc: &Value,
+    doc: &(impl Document + ?Sized),
     resolver: &dyn ValveResolver,
     limits: BatchLimits,
     prefix: &str,
@@ -550,9 +567,16 @@ pub struct LoadRange {
 
 /// Step numbers: μ, σ, K̂_vA, Ĝ range, the linear model and critical
 /// position, the PI benchmark design and sizing warnings.
-pub fn derived(doc: &Value, resolver: &dyn ValveResolver, cat: &valve_catalog::Catalog) -> Derived {
-    let sc = match validate(doc, resolver) {
-        Ok(s) => s,
+pub fn derived(
+    doc: &(impl Document + ?Sized),
+    resolver: &dyn ValveResolver,
+    cat: &valve_catalog::Catalog,
+) -> Derived {
+    let checked = doc
+        .raw()
+        .and_then(|raw| Scenario::from_raw(&raw, resolver).map(|sc| (raw, sc)));
+    let (raw, sc) = match checked {
+        Ok(pair) => pair,
         Err(error) => return Derived::Invalid { error },
     };
     let p = &sc.plant;
@@ -567,7 +591,7 @@ pub fn derived(doc: &Value, resolver: &dyn ValveResolver, cat: &valve_catalog::C
     let (v_ext, v_ret) = peak_speeds(&sc.reference, sc.sim.control_period_s);
     let (sizing, _) = sizing(&sc, v_ext, -v_ret);
     // Sizing, pressure-rating and stale-setting warnings (issue #11).
-    let limits = crate::axis_check::check(doc, &sc, cat);
+    let limits = crate::axis_check::check(&raw, &sc, cat);
     let mut warnings = limits.warnings.clone();
     let (linear, pi_benchmark) = match report {
         Ok(r) => {

@@ -19,6 +19,7 @@ use serde_json::Value;
 use sim_core::control::ControllerConfig;
 use sim_core::linear::PiDesign;
 use sim_core::metrics::Metrics;
+use sim_core::scenario::raw::RawScenario;
 use sim_core::tuning::{
     CornerCheck, Criteria, NominalPass, Recommendation, RobustnessReport, SweepPlants, SweepResult,
     Targets,
@@ -43,7 +44,7 @@ pub enum LogEvent {
     /// A new controller section (a new parameter set).
     Controller(ControllerChanged),
     /// A whole new scenario (a new parameter set: the plant may differ).
-    Scenario(ScenarioChanged),
+    Scenario(Box<ScenarioChanged>),
     Rename(Renamed),
     Speed(SpeedChanged),
     /// The wizard moved between steps.
@@ -95,8 +96,7 @@ pub struct ControllerChanged {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ScenarioChanged {
     /// The new SPEC §7 document as sent.
-    #[schema(value_type = sim_core::scenario::raw::RawScenario)]
-    pub scenario: Value,
+    pub scenario: RawScenario,
     pub source: ChangeSource,
 }
 
@@ -466,7 +466,7 @@ mod tests {
             ),
             (
                 "scenario",
-                json!({ "scenario": {"schema": "hydrotune/scenario/1"}, "source": "stream" }),
+                json!({ "scenario": scenario_document(), "source": "stream" }),
             ),
             ("rename", json!({ "from": "a", "to": "b" })),
             ("speed", json!({ "speed": 2.0 })),
@@ -508,6 +508,12 @@ mod tests {
                 json!({ "calibration": 8, "axis_restored": {"a": 1}, "axis_removed": {"a": 2} }),
             ),
         ]
+    }
+
+    /// A scenario as the log holds it: the document in its serde form.
+    fn scenario_document() -> Value {
+        let doc = sim_core::presets::scenario_document("axis2_tc1").unwrap();
+        serde_json::to_value(RawScenario::from_value(&doc).unwrap()).unwrap()
     }
 
     fn robustness_report() -> Value {
@@ -706,6 +712,10 @@ mod tests {
             (
                 "robustness",
                 json!({"controller": {"kind": "msta", "gamma_bar": "4"}}),
+            ),
+            (
+                "scenario",
+                json!({ "scenario": {"schema": "hydrotune/scenario/1"}, "source": "stream" }),
             ),
         ];
         for (kind, data) in rows {

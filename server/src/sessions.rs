@@ -7,7 +7,9 @@ use std::time::Duration;
 use rusqlite::Transaction;
 use serde::Deserialize;
 use serde_json::Value;
-use sim_core::Scenario;
+use sim_core::control::ControllerConfig;
+use sim_core::scenario::raw::RawScenario;
+use sim_core::{Scenario, ScenarioError};
 use thiserror::Error;
 use utoipa::ToSchema;
 
@@ -16,10 +18,13 @@ use crate::live::{Attached, Command, OnCycle, PlantFactory, RunnerConfig, StartE
 use crate::log::{self, LogEvent, LogKind};
 use crate::state::AppState;
 use crate::store::sessions::{ModifyFn, count_log};
-use crate::store::{SessionRecord, StoreError, now_ms};
+use crate::store::{SessionRecord, SessionScenario, StoreError, now_ms};
 use crate::wizard::{self, Facts, Need, WizardStep};
 
 /// Body of `PATCH /api/v1/sessions/{id}`; every field optional.
+// The scenario and the controller arrive as JSON (any JSON: the answer to
+// one that is not a document is a scenario error naming the field, as for
+// `POST …/sessions`) and are read into their types inside the change.
 #[derive(Debug, Default, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SessionPatch {
@@ -131,13 +136,41 @@ fn check_speed(state: &AppState, speed: f64) -> Result<f64, SessionError> {
     }
 }
 
-/// Validate a scenario document found at JSON path `prefix` of a request.
-pub fn validate(state: &AppState, doc: &Value, prefix: &str) -> Result<Scenario, SessionError> {
+/// Read the scenario document found at JSON path `prefix` of a request.
+fn parse_scenario(doc: &Value, prefix: &str) -> Result<RawScenario, SessionError> {
     if !doc.is_object() {
         return Err(SessionError::NotAnObject {
             field: prefix.into(),
         });
     }
+    RawScenario::from_value(doc).map_err(|error| SessionError::InvalidScenario {
+        error,
+        prefix: prefix.into(),
+    })
+}
+
+/// Read a controller section sent alone (PATCH, the WebSocket): its errors
+/// name `controller…` as when it is read inside a document.
+fn parse_controller(section: &Value) -> Result<ControllerConfig, SessionError> {
+    serde_path_to_error::deserialize(section).map_err(|e| {
+        let path = e.path().to_string();
+        let field = match path.as_str() {
+            "." => "controller".to_string(),
+            p => format!("controller.{p}"),
+        };
+        SessionError::InvalidScenario {
+            error: ScenarioError::new(field, e.inner().to_string()),
+            prefix: String::new(),
+        }
+    })
+}
+
+/// Validate a session's (or a request's) scenario held at JSON path `prefix`.
+pub fn validate(
+    state: &AppState,
+    doc: &(impl engine::Document + ?Sized),
+    prefix: &str,
+) -> Result<Scenario, SessionError> {
     engine::validate(doc, state.resolver.as_ref()).map_err(|error| SessionError::InvalidScenario {
         error,
         prefix: prefix.into(),
@@ -171,13 +204,14 @@ pub async fn create(
         .map(|s| check_speed(state, s))
         .transpose()?
         .unwrap_or(1.0);
+    let scenario = parse_scenario(&scenario, "scenario")?;
     validate(state, &scenario, "scenario")?;
     let now = now_ms();
-    let controller = engine::controller_of(&scenario);
+    let controller = log_controller(&scenario.controller);
     let rec = SessionRecord {
         id: new_id(),
         name,
-        scenario,
+        scenario: SessionScenario::Document(Box::new(scenario)),
         param_set: 0,
         wizard_step: WizardStep::Setup.slug().into(),
         speed,
@@ -224,20 +258,27 @@ pub async fn patch(
         check_revision(rec, p.revision)?;
         let mut log = Vec::new();
         let mut after = After::default();
-        // The document already set (JSON equality: key order does not
-        // count) is no change: no new parameter set, no restart, no entry.
-        if let Some(doc) = &p.scenario {
+        // The document already set (equal as typed values: key order and
+        // 1 against 1.0 do not count) is no change: no new parameter set,
+        // no restart, no entry.
+        let doc = p
+            .scenario
+            .as_ref()
+            .map(|d| parse_scenario(d, "scenario"))
+            .transpose()?;
+        if let Some(doc) = &doc {
             validate(&st, doc, "scenario")?;
         }
-        if let Some(doc) = p.scenario.filter(|d| *d != rec.scenario) {
-            rec.scenario = doc.clone();
-            log.push(LogEvent::Scenario(log::ScenarioChanged {
+        if let Some(doc) = doc.filter(|d| rec.scenario.raw().ok().as_deref() != Some(d)) {
+            rec.scenario = SessionScenario::Document(Box::new(doc.clone()));
+            log.push(LogEvent::Scenario(Box::new(log::ScenarioChanged {
                 scenario: doc,
                 source,
-            }));
+            })));
             after.restart = true;
         }
-        if let Some(c) = p.controller {
+        if let Some(c) = &p.controller {
+            let c = parse_controller(c)?;
             let sc = change_controller(&st, rec, &c, source, &mut log)?;
             after.new_controller = Some(sc);
         }
@@ -276,18 +317,23 @@ pub fn modified<T>(
 fn change_controller(
     state: &AppState,
     rec: &mut SessionRecord,
-    controller: &Value,
+    controller: &ControllerConfig,
     source: ChangeSource,
     log: &mut Vec<LogEvent>,
 ) -> Result<Scenario, SessionError> {
-    let doc = engine::with_controller(&rec.scenario, controller);
+    let doc = rec.scenario.with_controller(controller);
     let sc = validate(state, &doc, "")?;
     log.push(LogEvent::Controller(log::ControllerChanged {
-        controller: controller.clone(),
+        controller: log_controller(controller),
         source,
     }));
     rec.scenario = doc;
     Ok(sc)
+}
+
+/// The controller as the log entry holds it (SPEC §7 table, every field).
+fn log_controller(c: &ControllerConfig) -> Value {
+    serde_json::to_value(c).unwrap_or(Value::Null)
 }
 
 fn apply_after(state: &AppState, rec: &SessionRecord, after: After) {
@@ -309,7 +355,8 @@ fn apply_after(state: &AppState, rec: &SessionRecord, after: After) {
     }
 }
 
-/// Set only the controller (the WebSocket's `set_controller`).
+/// Set only the controller (the WebSocket's `set_controller`; the section
+/// as sent, read inside the change like a PATCH's).
 pub async fn set_controller(
     state: &AppState,
     id: &str,
@@ -337,14 +384,13 @@ pub fn needs(
     resolver: &dyn sim_core::ValveResolver,
 ) -> Result<Vec<Need>, StoreError> {
     let (runs, verifies) = facts_counts(tx, rec)?;
-    let controller = engine::controller_of(&rec.scenario);
     let step = step_of(rec);
     let program_blocker = match step {
         WizardStep::Step1 => crate::axis_check::blocker_of(&rec.scenario, resolver),
         _ => None,
     };
     let facts = Facts {
-        controller: &controller,
+        controller: rec.scenario.controller(),
         runs_with_current_params: runs,
         verifies_with_current_params: verifies,
         program_blocker,
@@ -388,8 +434,8 @@ fn move_wizard(
         to: target.to_string(),
     }));
     rec.wizard_step = to.slug().to_string();
-    let current = engine::controller_of(&rec.scenario);
-    if let Some(c) = wizard::arrival_controller(to, from, &current).filter(|c| *c != current) {
+    let current = rec.scenario.controller();
+    if let Some(c) = wizard::arrival_controller(to, from, current).filter(|c| Some(c) != current) {
         return change_controller(state, rec, &c, ChangeSource::Wizard, log).map(Some);
     }
     Ok(None)

@@ -152,9 +152,11 @@ fn log_lines(log: &SheetLog) -> Vec<LogEntry> {
 }
 
 /// The catalogue entry of `axis.valve.catalog_id` with its sources, if any.
-fn catalog_valve(doc: &Value, cat: &valve_catalog::Catalog) -> Option<sheet::Component> {
-    let id = doc.pointer("/axis/valve/catalog_id")?.as_str()?;
-    let detail = cat.detail(id)?;
+fn catalog_valve(
+    doc: &crate::store::SessionScenario,
+    cat: &valve_catalog::Catalog,
+) -> Option<sheet::Component> {
+    let detail = cat.detail(doc.axis()?.valve.catalog_id.as_deref()?)?;
     Some(sheet::component_from_catalog(
         &detail.valve.entry,
         &detail.sources,

@@ -2,7 +2,7 @@
 //! server-side checks of what each step needs before the engineer moves on.
 
 use serde::Serialize;
-use serde_json::{Value, json};
+use sim_core::control::{Compensator, ControllerConfig, default_error_unit};
 use utoipa::ToSchema;
 
 pub use web::steps::WizardStep;
@@ -19,7 +19,8 @@ pub struct Need {
 
 /// Facts about a session the checks look at.
 pub struct Facts<'a> {
-    pub controller: &'a Value,
+    /// `None` when the stored scenario no longer reads (no kind to check).
+    pub controller: Option<&'a ControllerConfig>,
     /// Cycle metrics or evaluations recorded under the current parameter set.
     pub runs_with_current_params: i64,
     /// Verification results recorded under the current parameter set.
@@ -36,12 +37,12 @@ fn need(what: &str, field: &str, ok: bool) -> Need {
     }
 }
 
-fn num(c: &Value, key: &str) -> Option<f64> {
-    c.get(key).and_then(Value::as_f64)
+fn is_msta(c: Option<&ControllerConfig>) -> bool {
+    matches!(c, Some(ControllerConfig::Msta { .. }))
 }
 
-fn is_msta(c: &Value) -> bool {
-    c.get("kind").and_then(Value::as_str) == Some("msta")
+fn integral_window_set(c: Option<&ControllerConfig>) -> bool {
+    matches!(c, Some(ControllerConfig::Msta { integral_window_m, .. }) if *integral_window_m > 0.0)
 }
 
 /// What must hold before leaving `step` forwards.
@@ -75,7 +76,7 @@ pub fn needs_to_leave(step: WizardStep, f: &Facts<'_>) -> Vec<Need> {
             need(
                 "integral window δ_isw > 0 is set (SPEC §1 step 3)",
                 "controller.integral_window_m",
-                num(c, "integral_window_m").is_some_and(|w| w > 0.0),
+                integral_window_set(c),
             ),
             tried,
         ],
@@ -93,36 +94,45 @@ pub fn needs_to_leave(step: WizardStep, f: &Facts<'_>) -> Vec<Need> {
 
 /// The controller to install on entering step 2: M-STA with δ = 100 and
 /// δ_isw = 0 (SPEC §1 step 2), keeping γ̄ if the session already has one.
-pub fn step2_controller(current: &Value) -> Value {
-    let gamma_bar = if is_msta(current) {
-        num(current, "gamma_bar")
-    } else {
-        None
+pub fn step2_controller(current: Option<&ControllerConfig>) -> ControllerConfig {
+    let (gamma_bar, error_unit_m, compensator) = match current {
+        Some(&ControllerConfig::Msta {
+            gamma_bar,
+            error_unit_m,
+            compensator,
+            ..
+        }) => (gamma_bar, error_unit_m, compensator),
+        _ => (1.0, default_error_unit(), Compensator::default()),
     };
-    let mut c = json!({
-        "kind": "msta",
-        "gamma_bar": gamma_bar.unwrap_or(1.0),
-        "delta": 100.0,
-        "integral_window_m": 0.0,
-    });
-    for key in ["error_unit_m", "compensator"] {
-        if let (Some(v), true) = (current.get(key), is_msta(current)) {
-            c[key] = v.clone();
-        }
+    // The adaptation is not carried over: step 2 starts from the data sheet.
+    ControllerConfig::Msta {
+        gamma_bar,
+        delta: 100.0,
+        integral_window_m: 0.0,
+        error_unit_m,
+        compensator,
+        adaptation: None,
     }
-    c
 }
 
 /// The controller a step's rule installs on arriving there, whichever way
 /// (Next, Back, a tab, the API; issue #11): step 2 runs δ = 100 and
 /// δ_isw = 0 (SPEC §1 step 2); step 3, reached back from step 4, runs
 /// δ = 100 again with γ̄ and δ_isw kept. `None`: the step changes nothing.
-pub fn arrival_controller(target: WizardStep, from: WizardStep, current: &Value) -> Option<Value> {
-    match target {
-        WizardStep::Step2 => Some(step2_controller(current)),
-        WizardStep::Step3 if from > WizardStep::Step3 && is_msta(current) => {
-            let mut c = current.clone();
-            c["delta"] = json!(100.0);
+pub fn arrival_controller(
+    target: WizardStep,
+    from: WizardStep,
+    current: Option<&ControllerConfig>,
+) -> Option<ControllerConfig> {
+    match (target, current) {
+        (WizardStep::Step2, _) => Some(step2_controller(current)),
+        (WizardStep::Step3, Some(c @ ControllerConfig::Msta { .. }))
+            if from > WizardStep::Step3 =>
+        {
+            let mut c = c.clone();
+            if let ControllerConfig::Msta { delta, .. } = &mut c {
+                *delta = 100.0;
+            }
             Some(c)
         }
         _ => None,
@@ -133,11 +143,35 @@ pub fn arrival_controller(target: WizardStep, from: WizardStep, current: &Value)
 mod tests {
     use super::*;
 
+    fn msta(gamma_bar: f64, delta: f64, integral_window_m: f64) -> ControllerConfig {
+        ControllerConfig::Msta {
+            gamma_bar,
+            delta,
+            integral_window_m,
+            error_unit_m: default_error_unit(),
+            compensator: Compensator::Agc,
+            adaptation: None,
+        }
+    }
+
+    /// (γ̄, δ, δ_isw) of an M-STA.
+    fn msta_gains(c: &ControllerConfig) -> Option<(f64, f64, f64)> {
+        match *c {
+            ControllerConfig::Msta {
+                gamma_bar,
+                delta,
+                integral_window_m,
+                ..
+            } => Some((gamma_bar, delta, integral_window_m)),
+            _ => None,
+        }
+    }
+
     #[test]
     fn step3_needs_a_positive_window_and_a_run() {
-        let c = json!({"kind": "msta", "gamma_bar": 4, "delta": 100, "integral_window_m": 0.0});
+        let c = msta(4.0, 100.0, 0.0);
         let f = Facts {
-            controller: &c,
+            controller: Some(&c),
             runs_with_current_params: 1,
             verifies_with_current_params: 0,
             program_blocker: None,
@@ -152,39 +186,46 @@ mod tests {
 
     #[test]
     fn step2_controller_keeps_gamma_and_resets_delta() {
-        let c = json!({"kind": "msta", "gamma_bar": 3.0, "delta": 8, "integral_window_m": 0.001});
-        let s = step2_controller(&c);
-        assert_eq!(
-            (s["gamma_bar"].as_f64(), s["delta"].as_f64()),
-            (Some(3.0), Some(100.0))
+        let mut c = msta(3.0, 8.0, 0.001);
+        if let ControllerConfig::Msta {
+            error_unit_m,
+            compensator,
+            ..
+        } = &mut c
+        {
+            (*error_unit_m, *compensator) = (0.01, Compensator::None);
+        }
+        let s = step2_controller(Some(&c));
+        assert_eq!(msta_gains(&s), Some((3.0, 100.0, 0.0)));
+        assert!(
+            matches!(s, ControllerConfig::Msta { error_unit_m, compensator: Compensator::None, .. }
+            if error_unit_m == 0.01)
         );
-        assert_eq!(s["integral_window_m"].as_f64(), Some(0.0));
-        let pi = json!({"kind": "pi", "kp": 4});
-        assert_eq!(step2_controller(&pi)["gamma_bar"].as_f64(), Some(1.0));
+        let pi: ControllerConfig = serde_json::from_value(
+            serde_json::json!({"kind": "pi", "kp": 4, "ki": 1, "kf_pos": 0.45, "kf_neg": 0.45}),
+        )
+        .expect("pi");
+        assert_eq!(
+            msta_gains(&step2_controller(Some(&pi))),
+            Some((1.0, 100.0, 0.0))
+        );
+        assert_eq!(step2_controller(None), step2_controller(Some(&pi)));
+        assert_eq!(step2_controller(None).validate("controller"), Ok(()));
     }
 
     /// Issue #11: revisiting step 2 from step 4 said "δ = 100 fixed" while
     /// δ 4.6 ran; arriving at step 2 from anywhere installs its rule.
     #[test]
     fn arriving_back_at_steps_2_and_3_restores_their_rules() {
-        let c =
-            json!({"kind": "msta", "gamma_bar": 6.0, "delta": 4.6, "integral_window_m": 0.0002});
-        let s2 = arrival_controller(WizardStep::Step2, WizardStep::Step4, &c).expect("rule");
-        assert_eq!(
-            (
-                s2["delta"].as_f64(),
-                s2["integral_window_m"].as_f64(),
-                s2["gamma_bar"].as_f64()
-            ),
-            (Some(100.0), Some(0.0), Some(6.0))
-        );
-        let s3 = arrival_controller(WizardStep::Step3, WizardStep::Step4, &c).expect("rule");
-        assert_eq!(
-            (s3["delta"].as_f64(), s3["integral_window_m"].as_f64()),
-            (Some(100.0), Some(0.0002))
-        );
-        assert!(arrival_controller(WizardStep::Step3, WizardStep::Step2, &c).is_none());
-        assert!(arrival_controller(WizardStep::Step4, WizardStep::Step3, &c).is_none());
+        let c = msta(6.0, 4.6, 0.0002);
+        let c = Some(&c);
+        let s2 = arrival_controller(WizardStep::Step2, WizardStep::Step4, c).expect("rule");
+        assert_eq!(msta_gains(&s2), Some((6.0, 100.0, 0.0)));
+        let s3 = arrival_controller(WizardStep::Step3, WizardStep::Step4, c).expect("rule");
+        assert_eq!(msta_gains(&s3), Some((6.0, 100.0, 0.0002)));
+        assert!(arrival_controller(WizardStep::Step3, WizardStep::Step2, c).is_none());
+        assert!(arrival_controller(WizardStep::Step4, WizardStep::Step3, c).is_none());
+        assert!(arrival_controller(WizardStep::Step3, WizardStep::Step4, None).is_none());
     }
 
     /// The number `words` gives for `name` ("δ = 100, …" → 100).
@@ -203,28 +244,25 @@ mod tests {
     /// them.
     #[test]
     fn the_arrival_rules_words_match_the_rules() {
-        let c =
-            json!({"kind": "msta", "gamma_bar": 6.0, "delta": 4.6, "integral_window_m": 0.0002});
+        let c = msta(6.0, 4.6, 0.0002);
+        let kept = msta_gains(&c).expect("msta");
         for s in WizardStep::ALL {
-            let installed = arrival_controller(s, WizardStep::Export, &c);
+            let installed = arrival_controller(s, WizardStep::Export, Some(&c));
             assert_eq!(installed.is_some(), s.arrival_rule().is_some(), "{s:?}");
             let (Some(n), Some(words)) = (installed, s.arrival_rule()) else {
                 continue;
             };
-            for (key, name) in [
-                ("delta", "δ"),
-                ("integral_window_m", "δ_isw"),
-                ("gamma_bar", "γ̄"),
-            ] {
-                let value = n[key].as_f64();
+            let (g, d, w) = msta_gains(&n).expect("an M-STA");
+            for (value, was, name) in [(d, kept.1, "δ"), (w, kept.2, "δ_isw"), (g, kept.0, "γ̄")]
+            {
                 match stated(words, name) {
-                    Some(v) => assert_eq!(Some(v), value, "{s:?}: {words}"),
+                    Some(v) => assert_eq!(v, value, "{s:?}: {words}"),
                     None => {
                         assert!(
                             words.contains(name) && words.contains("kept"),
                             "{s:?}: {words}"
                         );
-                        assert_eq!(value, c[key].as_f64(), "{s:?}: {name} kept");
+                        assert_eq!(value, was, "{s:?}: {name} kept");
                     }
                 }
             }
@@ -233,9 +271,8 @@ mod tests {
 
     #[test]
     fn step1_is_blocked_by_a_program_the_valve_cannot_follow() {
-        let c = json!({"kind": "pi"});
         let f = Facts {
-            controller: &c,
+            controller: None,
             runs_with_current_params: 0,
             verifies_with_current_params: 0,
             program_blocker: Some(crate::axis_check::Blocker {

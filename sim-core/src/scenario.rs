@@ -106,31 +106,22 @@ impl Scenario {
 
     /// Parse and validate an already parsed JSON value.
     pub fn from_value(value: Value, resolver: &dyn ValveResolver) -> Result<Self, ScenarioError> {
-        let raw: RawScenario = serde_path_to_error::deserialize(&value).map_err(|e| {
-            let path = e.path().to_string();
-            let field = if path == "." {
-                "(document)".to_string()
-            } else {
-                path
-            };
-            ScenarioError::new(field, e.inner().to_string())
-        })?;
+        Self::from_raw(&RawScenario::from_value(&value)?, resolver)
+    }
+
+    /// Validate a parsed document (the serde errors are behind it: only the
+    /// schema tag, the controller's ranges and the physics are checked here).
+    pub fn from_raw(
+        raw: &RawScenario,
+        resolver: &dyn ValveResolver,
+    ) -> Result<Self, ScenarioError> {
         if raw.schema != SCHEMA {
             return Err(ScenarioError::new(
                 "schema",
                 format!("must be \"{SCHEMA}\", got \"{}\"", raw.schema),
             ));
         }
-        let controller: ControllerConfig = serde_path_to_error::deserialize(&raw.controller)
-            .map_err(|e| {
-                let path = e.path().to_string();
-                let field = if path == "." {
-                    "controller".to_string()
-                } else {
-                    format!("controller.{path}")
-                };
-                ScenarioError::new(field, e.inner().to_string())
-            })?;
+        let controller = raw.controller.clone();
         controller.validate("controller")?;
         let plant = build_plant(&raw.axis, resolver)?;
         let reference = build_reference(&raw.reference)?;
@@ -146,6 +137,22 @@ impl Scenario {
             reference,
             events,
             sim,
+        })
+    }
+}
+
+impl RawScenario {
+    /// The document's serde form; an error names the JSON path (unknown
+    /// fields, wrong types, a controller kind that does not exist).
+    pub fn from_value(value: &Value) -> Result<Self, ScenarioError> {
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." {
+                "(document)".to_string()
+            } else {
+                path
+            };
+            ScenarioError::new(field, e.inner().to_string())
         })
     }
 }

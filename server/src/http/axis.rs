@@ -8,12 +8,13 @@ use axum::Json;
 use axum::extract::State;
 use serde::Serialize;
 use serde_json::Value;
+use sim_core::Scenario;
+use sim_core::scenario::raw::RawScenario;
 use utoipa::ToSchema;
 
 use super::error::ErrorBody;
 use super::extract::ApiJson;
 use crate::axis_check::{self, AxisLimits};
-use crate::engine;
 use crate::state::AppState;
 
 /// Result of a check; `error` and `limits` exclude each other.
@@ -50,8 +51,12 @@ pub async fn check(
     State(state): State<AppState>,
     ApiJson(doc): ApiJson<Value>,
 ) -> Json<CheckResult> {
-    let sc = match engine::validate(&doc, state.resolver.as_ref()) {
-        Ok(sc) => sc,
+    // Any JSON is a question here; once it reads as a document, only the
+    // typed form is looked at.
+    let checked = RawScenario::from_value(&doc)
+        .and_then(|raw| Scenario::from_raw(&raw, state.resolver.as_ref()).map(|sc| (raw, sc)));
+    let (raw, sc) = match checked {
+        Ok(pair) => pair,
         Err(e) => {
             return Json(CheckResult {
                 valid: false,
@@ -74,7 +79,7 @@ pub async fn check(
         valid: true,
         error: None,
         program: Some(program),
-        limits: Some(axis_check::check(&doc, &sc, &state.user_catalog.catalog())),
+        limits: Some(axis_check::check(&raw, &sc, &state.user_catalog.catalog())),
     })
 }
 

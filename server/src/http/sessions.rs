@@ -7,13 +7,14 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use sim_core::control::ControllerConfig;
 use utoipa::{IntoParams, ToSchema};
 
 use super::error::{ApiError, ErrorBody};
 use super::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::sessions::{self, ChangeSource, SessionPatch};
 use crate::state::AppState;
-use crate::store::{LogEntry, LogOrder, SessionRecord};
+use crate::store::{LogEntry, LogOrder, SessionRecord, SessionScenario};
 use crate::wizard::{Need, WizardStep};
 
 /// Body of `POST /api/v1/sessions`.
@@ -47,10 +48,11 @@ pub struct SessionView {
     pub id: String,
     pub name: String,
     #[schema(value_type = sim_core::scenario::raw::RawScenario)]
-    pub scenario: Value,
+    pub scenario: SessionScenario,
     /// The scenario's controller section (convenience copy).
+    // Null only for a stored scenario that no longer reads as a document.
     #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub controller: Value,
+    pub controller: Option<ControllerConfig>,
     /// Id of the controller parameter set in force.
     pub param_set: i64,
     pub wizard_step: String,
@@ -104,7 +106,7 @@ fn live_view(state: &AppState, id: &str) -> LiveView {
 pub fn view(state: &AppState, r: SessionRecord) -> SessionView {
     SessionView {
         live: live_view(state, &r.id),
-        controller: crate::engine::controller_of(&r.scenario),
+        controller: r.scenario.controller().cloned(),
         id: r.id,
         name: r.name,
         scenario: r.scenario,
@@ -234,8 +236,9 @@ pub struct StepView {
     pub guidance: &'static str,
     /// Requirements for `wizard/next`.
     pub needs: Vec<Need>,
+    // As in `SessionView`.
     #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub controller: Value,
+    pub controller: Option<ControllerConfig>,
     /// Derived numbers (μ, σ, K̂_vA, Ĝ range, linear model, PI design, warnings).
     pub derived: crate::engine::Derived,
 }
@@ -269,7 +272,7 @@ pub async fn step(
     Ok(Json(StepView {
         index: here.index(),
         steps: WizardStep::slugs(),
-        controller: crate::engine::controller_of(&rec.scenario),
+        controller: rec.scenario.controller().cloned(),
         step: rec.wizard_step,
         title,
         guidance,
@@ -355,9 +358,12 @@ pub async fn log(
 
 /// Cached [`crate::engine::derived`], computed under the batch semaphore
 /// (it is CPU-bound; waiting here is better than a 429 for a page view).
-async fn derived(state: &AppState, doc: &Value) -> Result<crate::engine::Derived, ApiError> {
+async fn derived(
+    state: &AppState,
+    doc: &SessionScenario,
+) -> Result<crate::engine::Derived, ApiError> {
     const MAX_CACHED: usize = 64;
-    let key = doc.to_string();
+    let key = serde_json::to_string(doc).map_err(ApiError::internal)?;
     // Std mutex: plain map access, never held across an await (STYLE 5).
     let lock = || {
         state
@@ -387,4 +393,224 @@ async fn derived(state: &AppState, doc: &Value) -> Result<crate::engine::Derived
     }
     cache.insert(key, value.clone());
     Ok(value)
+}
+
+#[cfg(test)]
+mod tests {
+    //! Issue #16: a session holds its scenario and controller as typed
+    //! values; the wire form is what was sent (plus the controller's
+    //! defaults), and rows an older version wrote still read.
+    use axum::body::Body;
+    use axum::http::{Request, StatusCode};
+    use serde_json::{Value, json};
+
+    use super::super::tests::{call, post, state};
+    use crate::state::AppState;
+
+    fn get(uri: &str) -> Request<Body> {
+        Request::get(uri).body(Body::empty()).unwrap()
+    }
+
+    fn patch(uri: &str, body: &Value) -> Request<Body> {
+        Request::patch(uri)
+            .header("content-type", "application/json")
+            .body(Body::from(body.to_string()))
+            .unwrap()
+    }
+
+    /// Every leaf of `sent` is in `echo` at the same path, numbers equal
+    /// as numbers (1 and 1.0 are one value); `echo` may hold more.
+    fn holds(echo: &Value, sent: &Value, path: &str) -> Result<(), String> {
+        match (sent, echo) {
+            (Value::Object(s), Value::Object(e)) => s.iter().try_for_each(|(k, v)| {
+                let at = format!("{path}.{k}");
+                match (v, e.get(k)) {
+                    (Value::Null, None) => Ok(()),
+                    (_, None) => Err(format!("{at} lost")),
+                    (v, Some(got)) => holds(got, v, &at),
+                }
+            }),
+            (Value::Array(s), Value::Array(e)) if s.len() == e.len() => s
+                .iter()
+                .zip(e)
+                .enumerate()
+                .try_for_each(|(i, (v, got))| holds(got, v, &format!("{path}[{i}]"))),
+            (Value::Number(s), Value::Number(e)) if s.as_f64() == e.as_f64() => Ok(()),
+            (s, e) if s == e => Ok(()),
+            (s, e) => Err(format!("{path}: sent {s}, echoed {e}")),
+        }
+    }
+
+    /// A catalogue valve, a given start and no `events` or `sim` sections.
+    fn sent_document() -> Value {
+        let mut doc = sim_core::presets::scenario_document("axis2_tc1").unwrap();
+        doc["axis"]["valve"] = json!({"catalog_id": "rexroth-4wrte-10-v1-100l"});
+        doc["controller"] = json!({"kind": "msta", "gamma_bar": 4, "delta": 8});
+        let obj = doc.as_object_mut().unwrap();
+        obj.remove("events");
+        obj.remove("sim");
+        doc
+    }
+
+    async fn create(s: &AppState, doc: &Value) -> (String, Value) {
+        let body = json!({"name": "typed", "scenario": doc});
+        let (st, v) = call(s, post("/api/v1/sessions", &body)).await;
+        assert_eq!(st, StatusCode::CREATED, "{v}");
+        (v["id"].as_str().unwrap().to_string(), v)
+    }
+
+    #[tokio::test]
+    async fn the_stored_scenario_echoes_what_was_sent_with_the_controllers_defaults() {
+        let s = state();
+        let doc = sent_document();
+        let (id, created) = create(&s, &doc).await;
+        let (st, got) = call(&s, get(&format!("/api/v1/sessions/{id}"))).await;
+        assert_eq!(st, StatusCode::OK);
+        assert_eq!(got["scenario"], created["scenario"]);
+        holds(&got["scenario"], &doc, "scenario").unwrap();
+        assert_eq!(
+            got["scenario"]["axis"]["valve"],
+            json!({"catalog_id": "rexroth-4wrte-10-v1-100l"}),
+            "the catalogue reference is kept, not resolved"
+        );
+        let controller = json!({"kind": "msta", "gamma_bar": 4.0, "delta": 8.0,
+            "integral_window_m": 0.0, "error_unit_m": 0.001, "compensator": "agc"});
+        assert_eq!(got["controller"], controller);
+        assert_eq!(got["scenario"]["controller"], controller);
+        // What was sent again is no change (1 and 1.0, absent and default
+        // sections are the same document).
+        let uri = format!("/api/v1/sessions/{id}");
+        let (st, again) = call(&s, patch(&uri, &json!({"scenario": doc}))).await;
+        assert_eq!(st, StatusCode::OK, "{again}");
+        assert_eq!(again["revision"], got["revision"]);
+        let (_, log) = call(&s, get(&format!("{uri}/log"))).await;
+        assert_eq!(log[0]["kind"], "created");
+        assert_eq!(log[0]["data"]["controller"], controller);
+    }
+
+    #[tokio::test]
+    async fn a_controller_is_read_into_its_type_and_errors_name_the_field() {
+        let s = state();
+        let (id, _) = create(&s, &sent_document()).await;
+        let uri = format!("/api/v1/sessions/{id}");
+        let c = json!({"kind": "sta", "c_bar": 2});
+        let (st, v) = call(&s, patch(&uri, &json!({"controller": c}))).await;
+        assert_eq!(st, StatusCode::OK, "{v}");
+        let typed = json!({"kind": "sta", "c_bar": 2.0, "compensator": "agc"});
+        assert_eq!(v["controller"], typed);
+        let (_, log) = call(&s, get(&format!("{uri}/log?kind=controller"))).await;
+        assert_eq!(log[0]["data"]["controller"], v["controller"]);
+        for (bad, field, words) in [
+            (
+                json!({"kind": "sta", "c_bar": 2, "zz": 1}),
+                "controller",
+                "unknown field `zz`",
+            ),
+            (
+                json!({"kind": "sta", "c_bar": -2}),
+                "controller.c_bar",
+                "must be",
+            ),
+            (
+                json!({"kind": "nope"}),
+                "controller.kind",
+                "unknown variant `nope`",
+            ),
+            (json!(7), "controller", "invalid type"),
+        ] {
+            let (st, e) = call(&s, patch(&uri, &json!({"controller": bad}))).await;
+            assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{bad}: {e}");
+            assert_eq!(
+                (e["code"].as_str(), e["field"].as_str()),
+                (Some("invalid_scenario"), Some(field)),
+                "{e}"
+            );
+            assert!(e["message"].as_str().unwrap().contains(words), "{e}");
+        }
+        let (_, after) = call(&s, get(&uri)).await;
+        assert_eq!(
+            after["revision"], v["revision"],
+            "a refused change changes nothing"
+        );
+    }
+
+    async fn set_stored(s: &AppState, id: &str, text: &str) {
+        let (id, text) = (id.to_string(), text.to_string());
+        s.store
+            .call(move |conn| {
+                conn.execute(
+                    "UPDATE sessions SET scenario = ?1 WHERE id = ?2",
+                    rusqlite::params![text, id],
+                )?;
+                Ok(())
+            })
+            .await
+            .unwrap();
+    }
+
+    /// A row an earlier version wrote (keys sorted, integers as integers)
+    /// reads as the document it is.
+    #[tokio::test]
+    async fn an_old_row_reads_as_its_document() {
+        let s = state();
+        let (id, v) = create(&s, &sent_document()).await;
+        let mut old = sent_document();
+        old["controller"] = json!({"delta": 8, "gamma_bar": 4, "kind": "msta"});
+        set_stored(&s, &id, &old.to_string()).await;
+        let uri = format!("/api/v1/sessions/{id}");
+        let (st, got) = call(&s, get(&uri)).await;
+        assert_eq!(st, StatusCode::OK);
+        assert_eq!(got["scenario"], v["scenario"]);
+        let (st, step) = call(&s, get(&format!("{uri}/step"))).await;
+        assert_eq!(st, StatusCode::OK, "{step}");
+        assert!(step["derived"]["mu"].is_number(), "{step}");
+    }
+
+    /// A row that no longer reads as a document (a field since removed) is
+    /// shown as stored, its validation names the field, and a new scenario
+    /// or controller can still be set.
+    #[tokio::test]
+    async fn an_old_row_that_no_longer_reads_is_shown_and_can_be_replaced() {
+        let s = state();
+        let (id, _) = create(&s, &sent_document()).await;
+        let mut old = sent_document();
+        old["axis"]["retired_knob"] = json!(1);
+        old["controller"] = json!({"kind": "msta", "gamma_bar": "4"});
+        set_stored(&s, &id, &old.to_string()).await;
+        let uri = format!("/api/v1/sessions/{id}");
+        let (st, got) = call(&s, get(&uri)).await;
+        assert_eq!(st, StatusCode::OK, "{got}");
+        assert_eq!((&got["scenario"], &got["controller"]), (&old, &Value::Null));
+        let (st, step) = call(&s, get(&format!("{uri}/step"))).await;
+        assert_eq!(st, StatusCode::OK, "{step}");
+        assert_eq!(
+            step["derived"]["error"]["field"], "axis.retired_knob",
+            "{step}"
+        );
+        let (st, e) = call(&s, post(&format!("{uri}/evaluate"), &json!({}))).await;
+        assert_eq!(st, StatusCode::UNPROCESSABLE_ENTITY, "{e}");
+        // Setting the controller does not mend the axis …
+        let c = json!({"kind": "sta", "c_bar": 2});
+        let (st, e) = call(&s, patch(&uri, &json!({"controller": c}))).await;
+        assert_eq!(
+            (st, e["field"].as_str()),
+            (StatusCode::UNPROCESSABLE_ENTITY, Some("axis.retired_knob")),
+            "{e}"
+        );
+        // … a new scenario does.
+        let (st, v) = call(&s, patch(&uri, &json!({"scenario": sent_document()}))).await;
+        assert_eq!(st, StatusCode::OK, "{v}");
+        assert_eq!(v["controller"]["gamma_bar"], 4.0);
+        // An old row whose only fault is its controller is mended by a controller.
+        let mut old = sent_document();
+        old["controller"] = json!({"kind": "msta", "gamma_bar": "4"});
+        set_stored(&s, &id, &old.to_string()).await;
+        let (st, v) = call(&s, patch(&uri, &json!({"controller": c}))).await;
+        assert_eq!(st, StatusCode::OK, "{v}");
+        assert_eq!(v["controller"]["c_bar"], 2.0);
+        assert_eq!(
+            v["scenario"]["axis"]["valve"]["catalog_id"],
+            "rexroth-4wrte-10-v1-100l"
+        );
+    }
 }

@@ -107,7 +107,7 @@ fn wants_csv(format: Option<&str>, headers: &HeaderMap) -> Result<bool, ApiError
 /// --max-sim-steps: `engine::validate_for_batch`).
 pub fn validated_for_batch(
     state: &AppState,
-    doc: &Value,
+    doc: &(impl engine::Document + ?Sized),
     prefix: &str,
 ) -> Result<Scenario, ApiError> {
     let limits = &state.config.limits;

@@ -56,7 +56,7 @@ pub fn start(
         held,
         held_refs,
     } = traces;
-    let doc = rec.scenario.clone();
+    let doc = serde_json::to_value(&rec.scenario).unwrap_or(Value::Null);
     let work = move |progress: &Progress| {
         let id = identify_with_progress(&scenario, &fit, &held, &options, progress)?;
         let after = if id.converged {

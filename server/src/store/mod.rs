@@ -14,7 +14,7 @@ use rusqlite::Connection;
 use thiserror::Error;
 use tokio::sync::oneshot;
 
-pub use sessions::{LogEntry, LogOrder, SessionRecord};
+pub use sessions::{LogEntry, LogOrder, SessionRecord, SessionScenario};
 
 /// A failure of the persistence layer.
 #[derive(Debug, Error)]

@@ -2,8 +2,13 @@
 //! only; every read-modify-write runs inside one transaction on the DB thread.
 
 use rusqlite::{OptionalExtension, Row, Transaction, params};
-use serde::Serialize;
+use std::borrow::Cow;
+
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use sim_core::ScenarioError;
+use sim_core::control::ControllerConfig;
+use sim_core::scenario::raw::{RawAxis, RawScenario};
 use utoipa::ToSchema;
 
 use super::{Store, StoreError, now_ms};
@@ -15,7 +20,7 @@ pub struct SessionRecord {
     pub id: String,
     pub name: String,
     /// SPEC §7 scenario document, including the current controller.
-    pub scenario: Value,
+    pub scenario: SessionScenario,
     /// Id of the current controller parameter set (= log seq that set it).
     pub param_set: i64,
     pub wizard_step: String,
@@ -25,6 +30,83 @@ pub struct SessionRecord {
     pub updated_ms: i64,
     /// Incremented on every change.
     pub revision: i64,
+}
+
+/// A session's scenario (SPEC §7) as typed values: the user's document in
+/// its serde form, the controller a [`ControllerConfig`]. Serialised, it is
+/// the document (keys in [`RawScenario`]'s order, omitted optional fields
+/// still omitted), so what the user sent round-trips.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum SessionScenario {
+    /// Boxed: a document is large, and most records are passed by value.
+    Document(Box<RawScenario>),
+    /// A stored row that no longer reads as a document (written by an
+    /// older version, or edited by hand): kept and shown as stored;
+    /// validating it names what is wrong, and a new scenario replaces it.
+    Unrecognised(Value),
+}
+
+impl SessionScenario {
+    /// The typed document when `value` is one, else the value as it is.
+    pub fn from_value(value: Value) -> Self {
+        match RawScenario::deserialize(&value) {
+            Ok(raw) => Self::Document(Box::new(raw)),
+            Err(_) => Self::Unrecognised(value),
+        }
+    }
+
+    /// The document's serde form, or the error (with its JSON path) that
+    /// says why it is not one.
+    pub fn raw(&self) -> Result<Cow<'_, RawScenario>, ScenarioError> {
+        match self {
+            Self::Document(raw) => Ok(Cow::Borrowed(raw)),
+            Self::Unrecognised(v) => RawScenario::from_value(v).map(Cow::Owned),
+        }
+    }
+
+    /// The controller section; `None` for an unrecognised document.
+    pub fn controller(&self) -> Option<&ControllerConfig> {
+        match self {
+            Self::Document(raw) => Some(&raw.controller),
+            Self::Unrecognised(_) => None,
+        }
+    }
+
+    /// The `axis` section; `None` for an unrecognised document.
+    pub fn axis(&self) -> Option<&RawAxis> {
+        match self {
+            Self::Document(raw) => Some(&raw.axis),
+            Self::Unrecognised(_) => None,
+        }
+    }
+
+    /// The `axis` section to change in place; `None` as for [`Self::axis`].
+    pub fn axis_mut(&mut self) -> Option<&mut RawAxis> {
+        match self {
+            Self::Document(raw) => Some(&mut raw.axis),
+            Self::Unrecognised(_) => None,
+        }
+    }
+
+    /// The scenario with its controller replaced. An unrecognised document
+    /// gets the section set and is read again (its controller may have
+    /// been what no longer read).
+    pub fn with_controller(&self, controller: &ControllerConfig) -> Self {
+        match self {
+            Self::Document(raw) => Self::Document(Box::new(RawScenario {
+                controller: controller.clone(),
+                ..(**raw).clone()
+            })),
+            Self::Unrecognised(v) => {
+                let mut v = v.clone();
+                if let (Some(obj), Ok(c)) = (v.as_object_mut(), serde_json::to_value(controller)) {
+                    obj.insert("controller".into(), c);
+                }
+                Self::from_value(v)
+            }
+        }
+    }
 }
 
 /// Order of [`Store::read_log`] results.
@@ -99,7 +181,7 @@ fn session_from_row(row: &Row<'_>) -> rusqlite::Result<(SessionRecord, String)> 
         SessionRecord {
             id: row.get(0)?,
             name: row.get(1)?,
-            scenario: Value::Null,
+            scenario: SessionScenario::Unrecognised(Value::Null),
             param_set: row.get(3)?,
             wizard_step: row.get(4)?,
             speed: row.get(5)?,
@@ -113,7 +195,7 @@ fn session_from_row(row: &Row<'_>) -> rusqlite::Result<(SessionRecord, String)> 
 
 fn finish(pair: (SessionRecord, String)) -> Result<SessionRecord, StoreError> {
     let (mut rec, text) = pair;
-    rec.scenario = serde_json::from_str(&text)?;
+    rec.scenario = SessionScenario::from_value(serde_json::from_str(&text)?);
     Ok(rec)
 }
 
@@ -519,7 +601,7 @@ mod tests {
         SessionRecord {
             id: id.into(),
             name: "axis".into(),
-            scenario: json!({"controller": {"kind": "msta"}}),
+            scenario: SessionScenario::from_value(json!({"controller": {"kind": "msta"}})),
             param_set: 0,
             wizard_step: "setup".into(),
             speed: 1.0,
@@ -761,13 +843,18 @@ mod tests {
         let store = Store::open_in_memory().unwrap();
         let first = created();
         store.create_session(record("a"), first, 10).await.unwrap();
-        let big = "x".repeat(1000);
+        let big = "x".repeat(500);
+        let doc = sim_core::presets::scenario_document("axis2_tc1").expect("preset");
+        let raw = RawScenario::from_value(&doc).expect("a document");
         let entries = (0..10)
             .map(|i| {
-                LogEvent::Scenario(ScenarioChanged {
-                    scenario: json!({"i": i, "pad": big}),
+                LogEvent::Scenario(Box::new(ScenarioChanged {
+                    scenario: RawScenario {
+                        schema: format!("{i}{big}"),
+                        ..raw.clone()
+                    },
                     source: ChangeSource::Rest,
-                })
+                }))
             })
             .collect();
         store.append_log("a".into(), 1, entries).await.unwrap();

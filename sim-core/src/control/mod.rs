@@ -29,7 +29,7 @@ mod ta3;
 pub use adaptive::{AdaptationConfig, GainAdapter};
 pub use agc::GainCompensator;
 pub use homogeneous::{msta_converges, msta_crossing_ratio_bound, msta_gains};
-pub use registry::ControllerConfig;
+pub use registry::{ControllerConfig, default_error_unit};
 pub use sliding::sta_gains;
 
 use crate::error::ScenarioError;

@@ -131,7 +131,9 @@ macro_rules! controller_kinds {
     (@law $variant:ident [$($field:ident)*] controller($d:ident) $body:block) => {};
 }
 
-fn default_error_unit() -> f64 {
+/// `error_unit_m` when absent, m: the homogeneous laws' errors are in mm
+/// (SPEC §7 table, "error_unit_m (default 0.001)").
+pub fn default_error_unit() -> f64 {
     0.001
 }
 

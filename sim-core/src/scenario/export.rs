@@ -28,7 +28,7 @@ impl Scenario {
         RawScenario {
             schema: SCHEMA.to_string(),
             axis: raw_axis(&self.plant, self.facts.cylinder_rated_pressure_pa),
-            controller: serde_json::to_value(&self.controller).unwrap_or(Value::Null),
+            controller: self.controller.clone(),
             reference: raw_reference(&self.reference),
             events: self.events.iter().map(raw_event).collect(),
             sim: raw_sim(&self.sim),

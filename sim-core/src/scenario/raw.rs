@@ -4,7 +4,6 @@
 //! `kind` allows and turns these into validated types.
 
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
@@ -12,9 +11,8 @@ use serde_json::Value;
 pub struct RawScenario {
     pub schema: String,
     pub axis: RawAxis,
-    /// Kept as JSON and parsed as `ControllerConfig` under the path `controller`.
-    #[cfg_attr(feature = "schema", schema(value_type = crate::control::ControllerConfig))]
-    pub controller: Value,
+    /// The controller section (SPEC §7 table): `kind` and that kind's parameters.
+    pub controller: crate::control::ControllerConfig,
     pub reference: RawReference,
     #[serde(default)]
     pub events: Vec<RawEvent>,
