@@ -56,8 +56,8 @@ pub fn identification_entry(
     identification: &Value,
     measurements: &[MeasurementRef],
     holdout: &[MeasurementRef],
-    axis_before: &Value,
-    axis_after: &Value,
+    axis_before: &RawAxis,
+    axis_after: &RawAxis,
 ) -> LogEvent {
     LogEvent::Identification(Box::new(Identified {
         job: job.to_string(),
@@ -226,38 +226,35 @@ pub fn accept(
 
 /// Is `axis` (a logged section) the session's axis? Compared as typed
 /// values, so key order and 1 against 1.0 do not count.
-fn is_axis(rec: &SessionRecord, axis: &Value) -> bool {
-    let logged = RawAxis::deserialize(axis).ok();
-    logged.is_some() && logged.as_ref() == rec.scenario.axis()
+fn is_axis(rec: &SessionRecord, axis: &RawAxis) -> bool {
+    rec.scenario.axis() == Some(axis)
 }
 
-/// Install `axis` (a logged section, checked by [`is_axis`] against the
-/// other end of the change) and return the axis it replaced, as JSON.
-fn set_axis(rec: &mut SessionRecord, axis: &Value) -> Result<Value, SessionError> {
-    let new = RawAxis::deserialize(axis).map_err(StoreError::from)?;
+/// Install `axis` (checked by [`is_axis`] against the other end of the
+/// change) and return the axis it replaced.
+fn set_axis(rec: &mut SessionRecord, axis: &RawAxis) -> Result<RawAxis, SessionError> {
     let slot = rec
         .scenario
         .axis_mut()
         .ok_or(SessionError::AxisChangedSinceIdentification)?;
-    let old = std::mem::replace(slot, new);
-    Ok(serde_json::to_value(old).map_err(StoreError::from)?)
+    Ok(std::mem::replace(slot, axis.clone()))
 }
 
 /// Revert the newest unreverted calibration: the axis it replaced returns.
 pub fn revert(
     tx: &Transaction<'_>,
     rec: &mut SessionRecord,
-) -> Result<(Value, LogEvent), SessionError> {
+) -> Result<(RawAxis, LogEvent), SessionError> {
     let (seq, _, c) = newest_unreverted(tx, &rec.id)?.ok_or(SessionError::NoCalibration)?;
     if !is_axis(rec, &c.axis_after) {
         return Err(SessionError::AxisEditedSinceCalibration);
     }
     set_axis(rec, &c.axis_before)?;
-    let entry = LogEvent::CalibrationReverted(CalibrationReverted {
+    let entry = LogEvent::CalibrationReverted(Box::new(CalibrationReverted {
         calibration: seq,
         axis_restored: c.axis_before.clone(),
         axis_removed: c.axis_after,
-    });
+    }));
     Ok((c.axis_before, entry))
 }
 
@@ -266,6 +263,12 @@ mod tests {
     use super::*;
     use serde_json::json;
     use sim_core::identify::params::Param;
+    use sim_core::scenario::raw::RawScenario;
+
+    fn axis() -> RawAxis {
+        let doc = sim_core::presets::scenario_document("axis2_tc1").unwrap();
+        RawScenario::from_value(&doc).unwrap().axis
+    }
 
     #[test]
     fn estimates_read_as_the_type_and_an_unreadable_one_is_left_out() {
@@ -276,7 +279,7 @@ mod tests {
             {"param": "warp", "value": 3.0},
         ]});
         let LogEvent::Identification(id) =
-            identification_entry("tj1", &identification, &[], &[], &json!({}), &json!({}))
+            identification_entry("tj1", &identification, &[], &[], &axis(), &axis())
         else {
             panic!("an identification entry");
         };

@@ -19,7 +19,7 @@ use serde_json::Value;
 use sim_core::control::ControllerConfig;
 use sim_core::linear::PiDesign;
 use sim_core::metrics::Metrics;
-use sim_core::scenario::raw::RawScenario;
+use sim_core::scenario::raw::{RawAxis, RawScenario};
 use sim_core::tuning::{
     CornerCheck, Criteria, NominalPass, Recommendation, RobustnessReport, SweepPlants, SweepResult,
     Targets,
@@ -66,7 +66,7 @@ pub enum LogEvent {
     /// An identification accepted: the axis replaced (a new parameter set).
     Calibration(Box<Calibrated>),
     /// The newest calibration undone (a new parameter set).
-    CalibrationReverted(CalibrationReverted),
+    CalibrationReverted(Box<CalibrationReverted>),
     /// A row this server cannot read as its kind: served as stored.
     #[serde(untagged, skip_deserializing)]
     Unrecognised(StoredEvent),
@@ -235,10 +235,8 @@ pub struct Identified {
     pub identification: Value,
     pub measurements: Vec<crate::calibration::MeasurementRef>,
     pub holdout: Vec<crate::calibration::MeasurementRef>,
-    #[schema(value_type = sim_core::scenario::raw::RawAxis)]
-    pub axis_before: Value,
-    #[schema(value_type = sim_core::scenario::raw::RawAxis)]
-    pub axis_after: Value,
+    pub axis_before: RawAxis,
+    pub axis_after: RawAxis,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -247,20 +245,16 @@ pub struct Calibrated {
     pub identification: i64,
     pub measurements: Vec<crate::calibration::MeasurementRef>,
     pub holdout: Vec<crate::calibration::MeasurementRef>,
-    #[schema(value_type = sim_core::scenario::raw::RawAxis)]
-    pub axis_before: Value,
-    #[schema(value_type = sim_core::scenario::raw::RawAxis)]
-    pub axis_after: Value,
+    pub axis_before: RawAxis,
+    pub axis_after: RawAxis,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct CalibrationReverted {
     /// Log seq of the calibration undone.
     pub calibration: i64,
-    #[schema(value_type = sim_core::scenario::raw::RawAxis)]
-    pub axis_restored: Value,
-    #[schema(value_type = sim_core::scenario::raw::RawAxis)]
-    pub axis_removed: Value,
+    pub axis_restored: RawAxis,
+    pub axis_removed: RawAxis,
 }
 
 /// A log kind without its data (filters and counts in SQL).
@@ -450,6 +444,7 @@ mod tests {
         let sent = json!({"kind": "msta", "gamma_bar": 4.0, "delta": 8.0});
         let controller = msta();
         let (pi_config, pi_design) = pi_benchmark();
+        let (a1, a2) = axes();
         let metrics = serde_json::to_value(fixtures::metrics()).unwrap();
         let mref =
             json!({"id": 1, "name": "m", "map": "default", "samples": 100, "duration_s": 1.0});
@@ -496,18 +491,27 @@ mod tests {
                 "identification",
                 json!({ "job": "tj1x0", "converged": true,
                 "identification": {"converged": true, "estimates": []},
-                "measurements": [mref], "holdout": [], "axis_before": {"a": 1}, "axis_after": {"a": 2} }),
+                "measurements": [mref], "holdout": [], "axis_before": a1, "axis_after": a2 }),
             ),
             (
                 "calibration",
                 json!({ "identification": 7, "measurements": [mref], "holdout": [],
-                "axis_before": {"a": 1}, "axis_after": {"a": 2} }),
+                "axis_before": a1, "axis_after": a2 }),
             ),
             (
                 "calibration_reverted",
-                json!({ "calibration": 8, "axis_restored": {"a": 1}, "axis_removed": {"a": 2} }),
+                json!({ "calibration": 8, "axis_restored": a1, "axis_removed": a2 }),
             ),
         ]
+    }
+
+    /// Two axes as the log holds them (serde form), before and after a
+    /// calibration of the Coulomb friction.
+    fn axes() -> (Value, Value) {
+        let doc = scenario_document();
+        let mut after = doc["axis"].clone();
+        after["friction"]["coulomb_n"] = json!(612.5);
+        (doc["axis"].clone(), after)
     }
 
     /// A scenario as the log holds it: the document in its serde form.
@@ -716,6 +720,10 @@ mod tests {
             (
                 "scenario",
                 json!({ "scenario": {"schema": "hydrotune/scenario/1"}, "source": "stream" }),
+            ),
+            (
+                "calibration_reverted",
+                json!({ "calibration": 8, "axis_restored": {"a": 1}, "axis_removed": {"a": 2} }),
             ),
         ];
         for (kind, data) in rows {

@@ -256,7 +256,8 @@ async fn an_identification_that_did_not_converge_cannot_be_accepted() {
     let s = state();
     let id = new_session(&s, "axis3_tc3").await;
     let before = session(&s, &id).await;
-    let axis = before["scenario"]["axis"].clone();
+    let axis: sim_core::scenario::raw::RawAxis =
+        serde_json::from_value(before["scenario"]["axis"].clone()).unwrap();
     // As the job logs a fit that did not converge: the axis unchanged.
     let entry = crate::calibration::identification_entry(
         "tj0",

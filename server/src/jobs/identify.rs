@@ -6,10 +6,10 @@
 //! what `POST …/calibration` accepts.
 
 use serde::Serialize;
-use serde_json::Value;
 use sim_core::Scenario;
 use sim_core::identify::{Identification, IdentifyOptions, document, identify_with_progress};
 use sim_core::measured::MeasuredTrace;
+use sim_core::scenario::raw::RawAxis;
 use sim_core::tuning::Progress;
 use utoipa::ToSchema;
 
@@ -29,8 +29,7 @@ pub struct IdentificationResult {
     pub measurements: Vec<MeasurementRef>,
     pub holdout: Vec<MeasurementRef>,
     /// The calibrated `axis` section (the current one if the fit did not converge).
-    #[schema(value_type = sim_core::scenario::raw::RawAxis)]
-    pub calibrated_axis: Value,
+    pub calibrated_axis: RawAxis,
 }
 
 /// The traces an identification fits and those it only judges the fit by.
@@ -56,18 +55,24 @@ pub fn start(
         held,
         held_refs,
     } = traces;
-    let doc = serde_json::to_value(&rec.scenario).unwrap_or(Value::Null);
+    // The user's axis (a catalogue valve stays one); a stored scenario
+    // that validated is a document, the validated plant's axis otherwise.
+    let before = rec
+        .scenario
+        .axis()
+        .cloned()
+        .unwrap_or_else(|| scenario.to_raw().axis);
     let work = move |progress: &Progress| {
         let id = identify_with_progress(&scenario, &fit, &held, &options, progress)?;
         let after = if id.converged {
-            document::calibrated_document(&doc, &id)
+            document::calibrated_axis(&before, &id)
         } else {
-            doc.clone()
+            before.clone()
         };
         Ok(Fitted {
             identification: id,
-            axis_before: doc["axis"].clone(),
-            axis_after: after["axis"].clone(),
+            axis_before: before,
+            axis_after: after,
         })
     };
     let store = state.store.clone();
@@ -82,8 +87,8 @@ pub fn start(
 /// What the identification job computed.
 struct Fitted {
     identification: Identification,
-    axis_before: Value,
-    axis_after: Value,
+    axis_before: RawAxis,
+    axis_after: RawAxis,
 }
 
 /// Log the identification (before the job reports `done`) and answer with
