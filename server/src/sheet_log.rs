@@ -5,7 +5,6 @@
 //! of each step, and the log section's lines, each kind matched on
 //! [`LogEvent`], not read by key name.
 
-use serde_json::Value;
 use sim_core::control::ControllerConfig;
 use sim_core::tuning::{MstaParams, Step};
 use web::sheet::{self, Benchmark, Context, LogEntry};
@@ -202,9 +201,7 @@ fn choices_of(log: &[StoredEntry], current: &ControllerConfig) -> Vec<sheet::Ste
 fn benchmark(v: &log::Verified) -> Benchmark {
     let pi = &v.pi_benchmark;
     Benchmark {
-        // The sheet is a document (`Sheet::from_json` reads it back), its
-        // benchmark controller the scenario object: JSON at this edge.
-        controller: serde_json::to_value(&pi.config).unwrap_or(Value::Null),
+        controller: pi.config.clone(),
         metrics: (&pi.metrics).into(),
     }
 }
@@ -298,7 +295,7 @@ fn metrics_text(m: &sim_core::metrics::Metrics) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde_json::json;
+    use serde_json::{Value, json};
 
     fn entry(seq: i64, param_set: i64, kind: &str, data: Value) -> StoredEntry {
         StoredEntry {
@@ -403,7 +400,10 @@ mod tests {
             "the fixtures read as their kinds"
         );
         let bench = benchmark_of(&evidence).expect("the newest verify's PI");
-        assert_eq!(bench.controller["kp"], json!(7.0));
+        let mut pi: Value = log::fixtures::pi_benchmark().0;
+        pi["kp"] = json!(7.0);
+        let pi: ControllerConfig = serde_json::from_value(pi).unwrap();
+        assert_eq!(bench.controller, pi, "typed, as the log holds it");
         let r = robustness_of(&evidence, &current).expect("a check of the current controller");
         assert_eq!(r.seed, 20, "the newest check of exactly this controller");
         let r = robustness_of(&evidence, &other).expect("a check of the other one");

@@ -65,7 +65,7 @@ fn record(s: &Scenario) -> RunResult {
 fn sheet_of(s: &Scenario, run: &RunResult, benchmark: Option<&ControllerConfig>) -> Sheet {
     let ctx = sheet::Context {
         benchmark: benchmark.map(|c| sheet::Benchmark {
-            controller: serde_json::to_value(c).expect("config"),
+            controller: c.clone(),
             metrics: sheet::SheetMetrics::default(),
         }),
         date_utc: Some("2026-01-01T00:00:00Z".into()),
@@ -305,7 +305,14 @@ fn synthetic_sheet(table: &[(f64, f64)], tuning: sheet::MstaTuning) -> Sheet {
         single_precision: None,
         program: sheet::Program {
             description: "synthetic".into(),
-            reference: Value::Null,
+            // Not exported: the blocks carry only the description.
+            reference: sim_core::scenario::raw::RawReference {
+                kind: "preset".into(),
+                name: Some("tc1".into()),
+                start_m: None,
+                segments: None,
+                repeat: None,
+            },
             duration_s: 0.0,
         },
         benchmark: None,

@@ -282,7 +282,7 @@ fn build_sheet(
 fn benchmark(scenario: &Scenario, c: &ControllerConfig) -> Result<sheet::Benchmark, CliError> {
     let (m, _) = full_run(&with_controller(scenario, c.clone()))?;
     Ok(sheet::Benchmark {
-        controller: serde_json::to_value(c).map_err(failed)?,
+        controller: c.clone(),
         metrics: (&m).into(),
     })
 }

@@ -46,7 +46,7 @@ pub fn to_csv(s: &Sheet) -> String {
     tuning_rows(&mut r, s);
     metric_rows(&mut r, "metrics", &s.metrics);
     if let Some(b) = &s.benchmark {
-        r.text("benchmark.controller", &b.controller.to_string(), "");
+        r.text("benchmark.controller", &b.controller_json(), "");
         metric_rows(&mut r, "benchmark.metrics", &b.metrics);
     }
     for c in &s.choices {

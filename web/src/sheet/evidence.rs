@@ -67,8 +67,8 @@ pub struct Robustness {
 pub struct ControllerSummary {
     /// `msta` (the exported parameters) or `pi_benchmark`.
     pub label: String,
-    /// The controller as a scenario `controller` object.
-    pub controller: serde_json::Value,
+    /// The controller (a scenario `controller` object on the wire).
+    pub controller: sim_core::control::ControllerConfig,
     /// Plants run (corners, nominal included, plus Monte Carlo samples).
     pub cases: usize,
     /// RMS and max error on the nominal plant, m.
@@ -129,7 +129,7 @@ impl ControllerSummary {
         };
         Self {
             label,
-            controller: serde_json::to_value(&c.controller).unwrap_or_default(),
+            controller: c.controller.clone(),
             cases: c.corners.len() + c.monte_carlo.len(),
             nominal_rms_error_m: nominal.map(|m| m.rms_error_m),
             nominal_max_error_m: nominal.map(|m| m.max_error_m),

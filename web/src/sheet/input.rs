@@ -71,7 +71,7 @@ pub fn sheet_input(
         tuning,
         metrics: metrics.into(),
         single_precision: single_precision_metrics(scenario),
-        program: program(scenario, &doc),
+        program: program(scenario),
         benchmark: ctx.benchmark,
         robustness: ctx.robustness,
         choices: ctx.choices,
@@ -176,7 +176,7 @@ fn sensor_scaling(s: &Scenario, m: &SheetDrive) -> SensorScaling {
     }
 }
 
-fn program(s: &Scenario, doc: &Value) -> Program {
+fn program(s: &Scenario) -> Program {
     let r = &s.reference;
     let pass = match sim_core::scenario::preset_name(r) {
         Some(name) => format!("preset {name}"),
@@ -189,7 +189,7 @@ fn program(s: &Scenario, doc: &Value) -> Program {
     };
     Program {
         description,
-        reference: doc["reference"].clone(),
+        reference: s.to_raw().reference,
         duration_s: s.sim.duration_s,
     }
 }
@@ -533,8 +533,8 @@ mod tests {
         assert!(input.program.duration_s > 0.0);
         assert_eq!(input.program.description, "preset tc1");
         assert_eq!(
-            input.program.reference,
-            serde_json::json!({"kind": "preset", "name": "tc1"})
+            input.program.reference_json(),
+            r#"{"kind":"preset","name":"tc1"}"#
         );
         // Defaults the document left out are facts on the sheet too.
         assert!(

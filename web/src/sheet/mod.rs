@@ -227,19 +227,34 @@ impl From<&sim_core::metrics::Metrics> for SheetMetrics {
 pub struct Program {
     /// Short description, e.g. "preset tc1: 0.10 ↔ 0.50 m, 4.0 s per stroke".
     pub description: String,
-    /// The scenario's `reference` object as given (SPEC §7).
-    pub reference: serde_json::Value,
+    /// The scenario's `reference` object (SPEC §7), written from the
+    /// validated program.
+    pub reference: sim_core::scenario::raw::RawReference,
     /// Duration of one cycle, s.
     #[serde(default)]
     pub duration_s: f64,
 }
 
+impl Program {
+    /// The reference as compact JSON (the printed sheet).
+    pub fn reference_json(&self) -> String {
+        serde_json::to_string(&self.reference).unwrap_or_default()
+    }
+}
+
 /// The PI benchmark result shown beside the M-STA (verify step).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Benchmark {
-    /// The benchmark controller as a scenario `controller` object.
-    pub controller: serde_json::Value,
+    /// The benchmark controller (a scenario `controller` object on the wire).
+    pub controller: sim_core::control::ControllerConfig,
     pub metrics: SheetMetrics,
+}
+
+impl Benchmark {
+    /// The controller as compact JSON (the printed sheet, the CSV).
+    pub fn controller_json(&self) -> String {
+        serde_json::to_string(&self.controller).unwrap_or_default()
+    }
 }
 
 /// A decimated trace of the final run for the printable plots.

@@ -60,11 +60,18 @@ pub(crate) fn sample_input() -> SheetInput {
         },
         program: Program {
             description: "preset tc1".into(),
-            reference: serde_json::json!({"kind": "preset", "name": "tc1"}),
+            reference: serde_json::from_value(serde_json::json!({"kind": "preset", "name": "tc1"}))
+                .unwrap(),
             duration_s: 11.0,
         },
         benchmark: Some(Benchmark {
-            controller: serde_json::json!({"kind": "pi", "kp": 4.0}),
+            controller: sim_core::control::ControllerConfig::Pi {
+                kp: 4.0,
+                ki: 4.0,
+                kf_pos: 0.45,
+                kf_neg: 0.29,
+                integral_window_m: 1e-3,
+            },
             metrics: SheetMetrics {
                 rms_error_m: 1.1e-3,
                 max_error_m: 3.5e-3,
@@ -286,6 +293,20 @@ fn derives_the_seed_rules_and_round_trips_json() {
     let back = Sheet::from_json(&sheet.to_json()).expect("parses");
     assert_eq!(back, sheet);
     assert_eq!(sheet.plot.t_s.len(), 100);
+    // The typed benchmark read back is exported (issue #16).
+    assert!(to_structured_text(&back).contains("FUNCTION_BLOCK FB_HYDROTUNE_PI\n"));
+}
+
+/// A sheet whose benchmark is not a controller (before issue #16 it was
+/// kept as JSON and only left out of the export) is refused when read.
+#[test]
+fn a_benchmark_that_is_not_a_controller_is_refused() {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&Sheet::new(sample_input()).unwrap().to_json()).unwrap();
+    v["benchmark"]["controller"] = serde_json::json!({"kind": "pi", "kp": 4.0});
+    let e = Sheet::from_json(&v.to_string()).unwrap_err();
+    assert_eq!(e.field, "sheet");
+    assert!(e.message.contains("missing field `ki`"), "{}", e.message);
 }
 
 #[test]

@@ -64,10 +64,10 @@ impl PiParams {
 
 /// The sheet's benchmark as PI parameters, if it is a valid `pi`.
 pub fn benchmark_params(s: &Sheet) -> Option<PiParams> {
-    let b = s.benchmark.as_ref()?;
-    let c: ControllerConfig = serde_json::from_value(b.controller.clone()).ok()?;
+    let c = &s.benchmark.as_ref()?.controller;
+    // A sheet read back from JSON is typed but not validated.
     c.validate("benchmark.controller").ok()?;
-    PiParams::from_config(&c)
+    PiParams::from_config(c)
 }
 
 /// The block for the given parameters and cycle time.
