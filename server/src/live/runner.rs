@@ -162,12 +162,16 @@ impl Runner {
         self.flush_frame();
         self.plant.set_controller(&config)?;
         self.cfg.param_set = param_set;
+        self.cfg.controller = config.clone();
+        // The watch first: a viewer that saw `controller` finds the new set
+        // in the status (a new viewer's `hello`), as for `publish_status`.
+        let snap = self.snapshot(None);
+        self.out.status.send_replace(snap.clone());
         self.send(&ServerMsg::Controller {
             param_set,
-            controller: config.clone(),
+            controller: config,
         });
-        self.cfg.controller = config;
-        self.publish_status(None);
+        let _ = self.out.telemetry.send(Telemetry::status(&snap));
         Ok(())
     }
 
@@ -253,7 +257,13 @@ impl Runner {
     /// Make the status the latest, then broadcast it: a viewer subscribing
     /// after the broadcast reads the end from the watch (its `hello`).
     fn publish_status(&self, end: Option<RunEnd>) {
-        let snap = StatusSnapshot {
+        let snap = self.snapshot(end);
+        self.out.status.send_replace(snap.clone());
+        let _ = self.out.telemetry.send(Telemetry::status(&snap));
+    }
+
+    fn snapshot(&self, end: Option<RunEnd>) -> StatusSnapshot {
+        StatusSnapshot {
             state: end.as_ref().map_or(LiveState::Running, RunEnd::state),
             sim_time_s: self.plant.time_s(),
             speed: self.cfg.speed,
@@ -263,8 +273,6 @@ impl Runner {
             cycles: self.cycle - 1,
             end,
             controller: self.cfg.controller.clone(),
-        };
-        self.out.status.send_replace(snap.clone());
-        let _ = self.out.telemetry.send(Telemetry::status(&snap));
+        }
     }
 }
