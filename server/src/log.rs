@@ -4,10 +4,9 @@
 //! existed. Producers build a [`LogEvent`]; readers match on it instead of
 //! comparing kind strings and reading data by key name.
 //!
-//! User documents (a scenario, a controller section, an axis) are kept as
-//! the JSON the user sent, so the log shows exactly what was set; runs and
-//! results are stored as sim-core's types: the controller that ran (the
-//! validated one, every field with defaults filled in), its metrics, the PI
+//! Every entry holds sim-core's types: a scenario and an axis in their
+//! serde form (what the user sent, keys in schema order), a controller as
+//! the validated one (every field, defaults filled in), metrics, the PI
 //! design.
 //!
 //! A stored row this server cannot read as its kind (written by another
@@ -79,17 +78,15 @@ pub struct StoredEvent {
     pub data: Value,
 }
 
-/// The controller section in force after the change, as the user sent it.
+/// The controller in force after the change (every field, defaults filled in).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ControllerSet {
-    #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub controller: Value,
+    pub controller: ControllerConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ControllerChanged {
-    #[schema(value_type = sim_core::control::ControllerConfig)]
-    pub controller: Value,
+    pub controller: ControllerConfig,
     pub source: ChangeSource,
 }
 
@@ -439,9 +436,7 @@ mod tests {
     /// existed (taken from the `json!` literals it replaced and from
     /// responses of a running server).
     fn fixtures() -> Vec<(&'static str, Value)> {
-        // The controller section as the user sent it (created, controller)
-        // and as the runs log it: validated, every field.
-        let sent = json!({"kind": "msta", "gamma_bar": 4.0, "delta": 8.0});
+        // The controller as every entry logs it: validated, every field.
         let controller = msta();
         let (pi_config, pi_design) = pi_benchmark();
         let (a1, a2) = axes();
@@ -454,10 +449,10 @@ mod tests {
         let mut sweep = sweep_outcome();
         sweep["controller"] = controller.clone();
         vec![
-            ("created", json!({ "controller": sent })),
+            ("created", json!({ "controller": controller })),
             (
                 "controller",
-                json!({ "controller": sent, "source": "rest" }),
+                json!({ "controller": controller, "source": "rest" }),
             ),
             (
                 "scenario",
@@ -644,6 +639,35 @@ mod tests {
         let edited = json!({"cycle": 2, "metrics": {"rms_error_m": "small"}});
         let e = LogEvent::from_stored("cycle_metrics".into(), edited.clone());
         assert_eq!((e.kind(), e.data().unwrap()), (None, edited));
+    }
+
+    /// Before the session's controller was typed, `created` and `controller`
+    /// logged the section as the user sent it: it reads as sim-core's type
+    /// with the defaults filled in (one that is not the type stays as stored).
+    #[test]
+    fn a_parameter_set_logged_as_sent_reads_as_the_type() {
+        let sent = json!({"kind": "msta", "gamma_bar": 4, "delta": 8.0});
+        for (kind, data) in [
+            ("created", json!({"controller": sent})),
+            (
+                "controller",
+                json!({"controller": sent, "source": "wizard"}),
+            ),
+        ] {
+            let e = LogEvent::from_stored(kind.into(), data);
+            let (LogEvent::Created(ControllerSet { controller })
+            | LogEvent::Controller(ControllerChanged { controller, .. })) = &e
+            else {
+                panic!("read as {e:?}")
+            };
+            assert_eq!(controller.kind(), "msta");
+            let data = e.data().unwrap();
+            assert_eq!(data["controller"]["gamma_bar"], json!(4.0), "{kind}");
+            assert_eq!(data["controller"]["error_unit_m"], json!(0.001), "{kind}");
+            let bad = json!({"controller": {"kind": "pid", "kp": 1}, "source": "rest"});
+            let e = LogEvent::from_stored(kind.into(), bad.clone());
+            assert_eq!((e.kind(), e.data().unwrap()), (None, bad), "{kind}");
+        }
     }
 
     /// Before the controller was typed, an `evaluation` logged the session's

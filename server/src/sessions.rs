@@ -207,7 +207,7 @@ pub async fn create(
     let scenario = parse_scenario(&scenario, "scenario")?;
     validate(state, &scenario, "scenario")?;
     let now = now_ms();
-    let controller = log_controller(&scenario.controller);
+    let controller = scenario.controller.clone();
     let rec = SessionRecord {
         id: new_id(),
         name,
@@ -324,16 +324,11 @@ fn change_controller(
     let doc = rec.scenario.with_controller(controller);
     let sc = validate(state, &doc, "")?;
     log.push(LogEvent::Controller(log::ControllerChanged {
-        controller: log_controller(controller),
+        controller: controller.clone(),
         source,
     }));
     rec.scenario = doc;
     Ok(sc)
-}
-
-/// The controller as the log entry holds it (SPEC §7 table, every field).
-fn log_controller(c: &ControllerConfig) -> Value {
-    serde_json::to_value(c).unwrap_or(Value::Null)
 }
 
 fn apply_after(state: &AppState, rec: &SessionRecord, after: After) {

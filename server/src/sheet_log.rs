@@ -210,7 +210,9 @@ fn log_line(e: &StoredEntry) -> LogEntry {
     let text = match &e.event {
         LogEvent::Created(log::ControllerSet { controller })
         | LogEvent::Controller(log::ControllerChanged { controller, .. }) => {
-            format!("parameter set {}: {controller}", e.param_set)
+            // Compact JSON, as the sheet printed the section before it was typed.
+            let json = serde_json::to_value(controller).unwrap_or_default();
+            format!("parameter set {}: {json}", e.param_set)
         }
         LogEvent::Wizard(w) => format!("{} → {}", w.from, w.to),
         LogEvent::Evaluation(ev) => metrics_text(&ev.metrics),

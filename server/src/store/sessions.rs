@@ -577,9 +577,13 @@ mod tests {
     };
     use serde_json::json;
 
+    fn a_controller() -> ControllerConfig {
+        serde_json::from_value(json!({"kind": "sta", "c_bar": 2.0})).unwrap()
+    }
+
     fn created() -> LogEvent {
         LogEvent::Created(ControllerSet {
-            controller: json!({"kind": "msta"}),
+            controller: a_controller(),
         })
     }
 
@@ -906,7 +910,7 @@ mod tests {
             Ok((
                 (),
                 vec![LogEvent::Controller(ControllerChanged {
-                    controller: json!({"x": 1}),
+                    controller: a_controller(),
                     source: ChangeSource::Rest,
                 })],
             ))
