@@ -2,8 +2,8 @@
 //! bench per preset and integrator, a full run of its program per
 //! iteration (TC1 11 s, TC2 23 s, TC3 16 s simulated, no trace kept; every
 //! name of `presets::names()`, so a new preset gets its bench), first with
-//! the scenario's default integrator (`preset/NAME`, classical RK4), then
-//! with `sim.integrator = "exponential"` (`preset_exponential/NAME`). The
+//! the scenario's default integrator (`preset/NAME`, the exponential step),
+//! then with the reference `sim.integrator = "rk4"` (`preset_rk4/NAME`). The
 //! reported throughput is control periods per second; divided by 1000 it
 //! is the real-time factor (simulated seconds per wall second) at T = 1 ms.
 
@@ -23,10 +23,7 @@ fn bench(c: &mut Criterion) {
         trace_every: 1,
         max_samples: 0,
     };
-    for (group, integrator) in [
-        ("preset", None),
-        ("preset_exponential", Some("exponential")),
-    ] {
+    for (group, integrator) in [("preset", None), ("preset_rk4", Some("rk4"))] {
         let mut g = c.benchmark_group(group);
         g.sample_size(10);
         for &name in presets::names() {

@@ -41,12 +41,16 @@ fn main() {
                 std::process::exit(2);
             }
         };
-        match doc.pointer_mut(pointer) {
-            Some(slot) => *slot = parsed,
-            None => {
-                eprintln!("override {patch}: no field {pointer}");
-                std::process::exit(2);
-            }
+        // An existing field is replaced; a missing last key of an existing
+        // object is added (e.g. /sim/integrator="rk4", not in the presets).
+        let (parent, key) = pointer.rsplit_once('/').unwrap_or(("", pointer));
+        if let Some(slot) = doc.pointer_mut(pointer) {
+            *slot = parsed;
+        } else if let Some(obj) = doc.pointer_mut(parent).and_then(|p| p.as_object_mut()) {
+            obj.insert(key.to_string(), parsed);
+        } else {
+            eprintln!("override {patch}: no field {pointer}");
+            std::process::exit(2);
         }
     }
     let scenario = match Scenario::from_value(doc, &NoCatalog) {

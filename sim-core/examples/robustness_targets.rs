@@ -15,6 +15,10 @@
 //! more than 5× on them) without and with adaptation, and the corner sweeps
 //! (`--robust-sweeps`, safety factor 1) with adaptation.
 //!
+//! `--integrator rk4|exponential` sets the one-step method of every run
+//! (default: the scenario's, the exponential step); `--tc3` runs axis 3
+//! only.
+//!
 //! `--gamma-scan` prints instead, for the default path's final M-STA with
 //! and without adaptation, γ̄ scaled by 0.25 … 4 with δ and δ_isw kept: the
 //! nominal and the worst corner max error per γ̄ (is there a fixed γ̄ within
@@ -23,6 +27,7 @@
 
 use sim_core::control::seed_tables::{TestCase, seed_scenario};
 use sim_core::control::{AdaptationConfig, ControllerConfig, DriveModel};
+use sim_core::plant::Integrator;
 use sim_core::sim::run_with_drive;
 use sim_core::tuning::{
     CommissionOptions, ControllerRobustness, Criteria, MstaParams, Progress, RobustnessOptions,
@@ -309,12 +314,27 @@ fn row(r: &ControllerRobustness) -> String {
     )
 }
 
+/// The preset scenario of `tc` with the `--integrator` of the command line.
+fn preset(tc: TestCase, placeholder: &ControllerConfig) -> Scenario {
+    let mut sc = seed_scenario(tc, placeholder).expect("preset scenario");
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(w) = args.windows(2).find(|w| w[0] == "--integrator") {
+        sc.sim.numerics.integrator = match w[1].as_str() {
+            "rk4" => Integrator::Rk4,
+            "exponential" => Integrator::Exponential,
+            other => panic!("--integrator rk4|exponential, not {other}"),
+        };
+    }
+    sc
+}
+
 fn main() {
     let ropts = parse_args();
+    let only_tc3 = std::env::args().any(|a| a == "--tc3");
     if std::env::args().any(|a| a == "--gamma-scan") {
         for tc in [TestCase::Tc1, TestCase::Tc3] {
             let placeholder = MstaParams::step2_start(1.0, 1e-3, Default::default()).to_config();
-            let sc = seed_scenario(tc, &placeholder).expect("preset scenario");
+            let sc = preset(tc, &placeholder);
             for v in &VARIANTS[2..4] {
                 let c = commissioned(&sc, v);
                 println!(
@@ -335,8 +355,11 @@ fn main() {
         (TestCase::Tc1, "axis 2 / TC1"),
         (TestCase::Tc3, "axis 3 / TC3"),
     ] {
+        if only_tc3 && tc != TestCase::Tc3 {
+            continue;
+        }
         let placeholder = MstaParams::step2_start(1.0, 1e-3, Default::default()).to_config();
-        let sc = seed_scenario(tc, &placeholder).expect("preset scenario");
+        let sc = preset(tc, &placeholder);
         let bench = benchmark_for(&sc).expect("PI benchmark design");
         let mut list: Vec<(String, ControllerConfig)> = VARIANTS
             .iter()

@@ -67,15 +67,19 @@ pub struct Numerics {
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Classical RK4; the guard counts the friction's tanh slope, so axis 3
-    /// takes 8 substeps per millisecond. The default: the accuracy the
-    /// seed findings and the 16×-substep checks were measured with.
-    #[default]
+    /// Classical RK4 everywhere; the guard counts the friction's tanh
+    /// slope, so axis 3 takes 8 substeps per millisecond. The reference:
+    /// the converged (16×-substep) runs of the accuracy checks use it.
     Rk4,
-    /// Exponential RK4 (ETDRK4) with the friction's linearisation on the
-    /// velocity and the terms that integrate the velocity solved exactly:
-    /// one substep on every preset, about 4× faster on axis 3, metrics
-    /// equal to the digits shown, positions within 1e−7 m of a 16× RK4 run.
+    /// The default. Exponential RK4 (ETDRK4) with the friction's
+    /// linearisation on the velocity and the terms that integrate the
+    /// velocity solved exactly, used where the friction's tanh sets the
+    /// substep count (axis 3: one substep instead of 8, about 3.5× fewer
+    /// instructions); elsewhere classical RK4, the same bits (axis 2).
+    /// Accuracy against a 16× RK4 run (SPEC §3.8 and docs/model.md,
+    /// Integration): metrics equal to the digits shown, positions within a
+    /// tenth of the 1 µm sensor quantum, pressures within 0.01 bar.
+    #[default]
     Exponential,
 }
 
@@ -88,7 +92,7 @@ impl Default for Numerics {
             max_substeps: 2000,
             laminar_pressure_pa: 5.0e4,
             substep_multiplier: 1,
-            integrator: Integrator::Rk4,
+            integrator: Integrator::Exponential,
         }
     }
 }
@@ -329,6 +333,28 @@ impl Plant {
     /// for the delayed valve input `u_d`.
     #[inline]
     fn rhs(&self, t: f64, s: &[f64; N], u_d: f64) -> [f64; N] {
+        self.rhs_with::<false>(t, s, u_d, &mut 0.0)
+    }
+
+    /// [`Self::rhs`] and the friction's rate ∂F_f/∂v / M_eq at `s`, 1/s,
+    /// for the exponential step (one load lookup, exp and tanh for both).
+    #[inline]
+    fn rhs_and_friction_rate(&self, t: f64, s: &[f64; N], u_d: f64) -> ([f64; N], f64) {
+        let mut rate = 0.0;
+        let d = self.rhs_with::<true>(t, s, u_d, &mut rate);
+        (d, rate)
+    }
+
+    /// The right-hand side; with `RATE` also the friction's rate into
+    /// `rate` (an out-parameter, so RK4's [`Self::rhs`] compiles as before).
+    #[inline(always)]
+    fn rhs_with<const RATE: bool>(
+        &self,
+        t: f64,
+        s: &[f64; N],
+        u_d: f64,
+        rate: &mut f64,
+    ) -> [f64; N] {
         let (x, v, p_a, p_b) = (s[X], s[V], s[PA], s[PB]);
         let p_s = self.supply_pressure(t, s);
         let q = self.flow.flows(s[XV], p_a, p_b, p_s, self.p_t);
@@ -342,7 +368,14 @@ impl Plant {
         (d[PB], d[VOID_B]) =
             chamber_rates(self.beta.at(p_b), c.volume_b_m3(x), qb_net, p_b, s[VOID_B]);
         let ld = self.load.at(x);
-        let f_f = motion::friction_force(&self.friction, ld.friction_scale, v);
+        let f_f = if RATE {
+            let (f_f, slope) =
+                motion::friction_force_and_slope(&self.friction, ld.friction_scale, v);
+            *rate = slope / ld.mass_kg;
+            f_f
+        } else {
+            motion::friction_force(&self.friction, ld.friction_scale, v)
+        };
         let f_ext = self.schedule.force_at(t);
         let f_stop = motion::stop_force(x, v, c.stroke_m, ld.mass_kg);
         let f_net = p_a * c.area_a_m2
@@ -373,15 +406,6 @@ impl Plant {
             d[DPSI] = ddpsi;
         }
         d
-    }
-
-    /// [`Self::rhs`] and the friction's rate ∂F_f/∂v / M_eq at `s`, 1/s,
-    /// for the exponential step (the RK4 right-hand side stays as it was).
-    #[inline]
-    fn rhs_and_friction_rate(&self, t: f64, s: &[f64; N], u_d: f64) -> ([f64; N], f64) {
-        let ld = self.load.at(s[X]);
-        let slope = motion::friction_slope(&self.friction, ld.friction_scale, s[V]);
-        (self.rhs(t, s, u_d), slope / ld.mass_kg)
     }
 
     /// Flows of the relief and check valves (zero when none is fitted).

@@ -27,6 +27,38 @@ pub fn friction_force(f: &FrictionParams, scale: f64, v: f64) -> f64 {
     f.viscous_ns_m * v + dry
 }
 
+/// [`friction_force`] and [`friction_slope`] at once, sharing the exp and
+/// tanh (the exponential step needs both at every stage); each value has
+/// the same bits as its own function's.
+#[inline]
+pub fn friction_force_and_slope(f: &FrictionParams, scale: f64, v: f64) -> (f64, f64) {
+    let has_stribeck = f.stribeck_n > 0.0 && f.stribeck_velocity_m_s > 0.0;
+    let r = v.abs() / f.stribeck_velocity_m_s;
+    // exp(−|v|/c_f1): the force keeps it at any |v|, the slope drops it
+    // beyond 35·c_f1 (as friction_slope does).
+    let ex = if has_stribeck { (-r).exp() } else { 0.0 };
+    let x = f.tanh_gain_s_m * v;
+    let th = tanh(x);
+    let stribeck = f.stribeck_n * ex;
+    let dry = if f.coulomb_n > 0.0 || stribeck > 0.0 {
+        scale * (f.coulomb_n + stribeck) * th
+    } else {
+        0.0
+    };
+    let e = if has_stribeck && r < 35.0 { ex } else { 0.0 };
+    let sech2 = if x.abs() >= 22.0 { 0.0 } else { 1.0 - th * th };
+    let level = scale * (f.coulomb_n + f.stribeck_n * e);
+    let stribeck_slope = if e > 0.0 {
+        scale * f.stribeck_n * e / f.stribeck_velocity_m_s * th.abs()
+    } else {
+        0.0
+    };
+    (
+        f.viscous_ns_m * v + dry,
+        f.viscous_ns_m + level * f.tanh_gain_s_m * sech2 - stribeck_slope,
+    )
+}
+
 /// ∂F_f/∂v, N·s/m: the friction's part of the velocity Jacobian that the
 /// exponential step integrates exactly,
 /// B_V + s·[(F_C + F_S·e)·c_f2·sech²(c_f2·v) − F_S/c_f1·e·|tanh(c_f2·v)|]
@@ -132,5 +164,28 @@ mod tests {
         }
         let f = &presets[0];
         assert_eq!(friction_slope(f, 1.0, 0.0), friction_stiffness(f, 1.0));
+        // The shared evaluation has the bits of the two functions, through
+        // the tanh's saturation and the Stribeck cut-off at 35·c_f1.
+        let no_stribeck = FrictionParams {
+            stribeck_n: 174.0,
+            stribeck_velocity_m_s: 0.0,
+            ..presets[0]
+        };
+        for f in presets.iter().chain([&no_stribeck]) {
+            for i in -2000..=2000 {
+                let v = i as f64 * 3.3e-5 * (1.0 + (i as f64).abs() * 1e-3);
+                let (force, slope) = friction_force_and_slope(f, 1.3, v);
+                assert_eq!(
+                    force.to_bits(),
+                    friction_force(f, 1.3, v).to_bits(),
+                    "v = {v}"
+                );
+                assert_eq!(
+                    slope.to_bits(),
+                    friction_slope(f, 1.3, v).to_bits(),
+                    "v = {v}"
+                );
+            }
+        }
     }
 }

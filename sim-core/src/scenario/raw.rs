@@ -318,7 +318,7 @@ pub struct RawSim {
     pub laminar_pressure_pa: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub substep_multiplier: Option<u32>,
-    /// "rk4" (default) or "exponential" (docs/model.md, Integration).
+    /// "exponential" (default) or "rk4" (docs/model.md, Integration).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub integrator: Option<crate::plant::Integrator>,
 }

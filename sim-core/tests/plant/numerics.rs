@@ -9,28 +9,80 @@ fn scenario(d: Value) -> Scenario {
     Scenario::from_value(d, &NoCatalog).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// RMS error with every integration step divided by `multiplier`.
-fn rms_with_step(name: &str, multiplier: u32) -> f64 {
+/// A preset with `sim.integrator` (None: the default) and every
+/// integration step divided by `multiplier`.
+fn preset_with(name: &str, integrator: Option<&str>, multiplier: u32) -> Scenario {
     let mut d = presets::scenario_document(name).expect("preset");
     d["sim"]["substep_multiplier"] = json!(multiplier);
-    let r = run(
-        &scenario(d),
-        &RunOptions {
-            trace_every: 1,
-            max_samples: 0,
-        },
-    )
-    .expect("run");
-    r.metrics.rms_error_m
+    if let Some(i) = integrator {
+        d["sim"]["integrator"] = json!(i);
+    }
+    scenario(d)
 }
 
+/// SPEC §3.8 on every preset with both integrators: halving every step
+/// changes the RMS error by less than 1 %. Measured (relative), RK4: TC1
+/// 2.0e−7, TC2 2.8e−9, TC3 3.6e−10, TC1 M-STA 6.0e−7, TC3 M-P 3.6e−8; the
+/// exponential step (the default): TC3 5.1e−7, TC3 M-P 3.8e−6 (axis 2
+/// runs RK4 either way).
 #[test]
 fn halving_the_step_changes_the_rms_error_by_less_than_one_percent() {
-    for name in ["axis2_tc1", "axis3_tc3", "axis2_tc1_msta"] {
-        let (coarse, fine) = (rms_with_step(name, 1), rms_with_step(name, 2));
-        let rel = (coarse - fine).abs() / fine;
-        eprintln!("{name}: rms {coarse:e} → {fine:e}: {rel:e}");
-        assert!(rel < 0.01, "{name}: {rel}");
+    let opts = RunOptions {
+        trace_every: 1,
+        max_samples: 0,
+    };
+    let rms = |s: Scenario| run(&s, &opts).expect("run").metrics.rms_error_m;
+    for integrator in [None, Some("rk4")] {
+        for &name in presets::names() {
+            let coarse = rms(preset_with(name, integrator, 1));
+            let fine = rms(preset_with(name, integrator, 2));
+            let rel = (coarse - fine).abs() / fine;
+            eprintln!("{name} {integrator:?}: rms {coarse:e} → {fine:e}: {rel:e}");
+            assert!(rel < 0.01, "{name} {integrator:?}: {rel}");
+        }
+    }
+}
+
+/// The default integrator against the converged run (classical RK4 at 16×
+/// the guard's substeps) on every preset, with the accuracy stated
+/// physically (issue #14, docs/model.md, Integration): RMS and maximum
+/// error equal to the 4 digits the UI shows, x_P within 1e−7 m
+/// (a tenth of the 1 µm sensor quantum) and P_A, P_B within 0.01 bar at
+/// every sample. Axis 2 runs classical RK4 at one substep either way.
+#[test]
+fn the_default_integrator_is_within_the_stated_accuracy_of_the_converged_run() {
+    let opts = RunOptions {
+        trace_every: 1,
+        max_samples: usize::MAX,
+    };
+    for &name in presets::names() {
+        let reference = run(&preset_with(name, Some("rk4"), 16), &opts).expect("16× run");
+        let r = run(&preset_with(name, None, 1), &opts).expect("default run");
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+        let (m, mr) = (&r.metrics, &reference.metrics);
+        let (d_rms, d_max) = (
+            rel(m.rms_error_m, mr.rms_error_m),
+            rel(m.max_error_m, mr.max_error_m),
+        );
+        assert_eq!(r.trace.len(), reference.trace.len());
+        let (mut dx, mut dp) = (0.0f64, 0.0f64);
+        for (a, b) in r.trace.iter().zip(&reference.trace) {
+            dx = dx.max((a.x_m - b.x_m).abs());
+            dp = dp.max((a.p_a_pa - b.p_a_pa).abs().max((a.p_b_pa - b.p_b_pa).abs()));
+        }
+        eprintln!("{name}: Δrms {d_rms:e}, Δmax {d_max:e}, |Δx| {dx:e} m, |ΔP| {dp:e} Pa");
+        // The 4 significant digits shown, and half a unit of the 4th digit
+        // at its finest (9.999…) as a bound on the change.
+        let shown = |v: f64| format!("{v:.3e}");
+        for (a, b) in [
+            (m.rms_error_m, mr.rms_error_m),
+            (m.max_error_m, mr.max_error_m),
+        ] {
+            assert_eq!(shown(a), shown(b), "{name}");
+        }
+        assert!(d_rms < 5e-5 && d_max < 5e-5, "{name}: {d_rms:e} {d_max:e}");
+        assert!(dx < 1e-7, "{name}: max |Δx_P| {dx:e} m");
+        assert!(dp < 1e3, "{name}: max |ΔP| {dp:e} Pa");
     }
 }
 

@@ -327,6 +327,30 @@ fn every_preset_exports_the_scenario_it_simulates() {
     }
 }
 
+/// `sim.integrator` (issue #14): a document without it (every stored
+/// scenario written before the exponential step was the default) reads as
+/// the default, the exponential step, and exports without it; one saying
+/// `"rk4"` keeps the reference method through the round trip; one saying
+/// `"exponential"` reads as the default.
+#[test]
+fn the_integrator_is_exported_only_when_not_the_default() {
+    use sim_core::plant::Integrator;
+    let s = Scenario::from_value(base(), &NoCatalog).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.sim.numerics.integrator, Integrator::Exponential);
+    assert!(s.to_document()["sim"].get("integrator").is_none());
+    let mut d = base();
+    d["sim"]["integrator"] = json!("rk4");
+    let s = Scenario::from_value(d, &NoCatalog).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.sim.numerics.integrator, Integrator::Rk4);
+    assert_eq!(s.to_document()["sim"]["integrator"], json!("rk4"));
+    assert_round_trip(&s);
+    let mut d = base();
+    d["sim"]["integrator"] = json!("exponential");
+    let s = Scenario::from_value(d, &NoCatalog).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.sim.numerics.integrator, Integrator::Exponential);
+    assert_round_trip(&s);
+}
+
 #[test]
 fn defaults_are_written_out_and_alternative_forms_normalised() {
     let mut d = base();

@@ -164,10 +164,11 @@ fn a_slow_ramp_cannot_identify_the_mass() {
         ..standard_program(&sc.plant)
     };
     let trace = synthetic_measurement(&machine_run(&sc, &program, &plant, 0.0), &SENSORS, false);
-    let options = IdentifyOptions {
-        params: vec![Param::KvaScale, Param::MassScale],
-        ..Default::default()
-    };
+    // The server's and CLI's options for these parameters (patience 14):
+    // the default 6 (18 evaluations) is on the edge for this ill-posed fit
+    // and lost patience with either integrator for some noise seeds
+    // (measured: RK4 at seed 12; the exponential step at seed 11).
+    let options = IdentifyOptions::for_params(vec![Param::KvaScale, Param::MassScale]);
     let id = identify(&sc, &[trace], &[], &options).unwrap();
     let est = |p: Param| id.estimates.iter().find(|e| e.param == p).unwrap().clone();
     eprintln!("{:#?}", id.estimates);
