@@ -51,32 +51,66 @@ impl Clock for SystemClock {
 pub struct ManualClock {
     // A std mutex: the runner thread blocks on it through the condvar;
     // no async code holds it (STYLE 5).
-    now: Mutex<Duration>,
+    state: Mutex<ManualState>,
     moved: Condvar,
+}
+
+#[derive(Default)]
+struct ManualState {
+    now: Duration,
+    /// The deadline of every thread inside `sleep_until`.
+    sleeping: Vec<Duration>,
+}
+
+impl ManualState {
+    /// A thread waits for a time that has not come: it has done all the
+    /// work of the present and will not look at the clock until moved.
+    fn someone_asleep(&self) -> bool {
+        self.sleeping.iter().any(|&at| at > self.now)
+    }
 }
 
 impl ManualClock {
     /// Move time forward by `d` and wake every sleeper.
     pub fn advance(&self, d: Duration) {
-        *self.lock() += d;
+        self.lock().now += d;
         self.moved.notify_all();
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, Duration> {
-        // A `Duration` cannot be left half-written by a panic.
-        self.now.lock().unwrap_or_else(|p| p.into_inner())
+    /// Move time forward by `d` only if a thread is asleep waiting for a
+    /// later time, i.e. it has finished with the present (issue #16: a test
+    /// that moved time while the runner was still publishing got a frame of
+    /// two periods). Returns whether time moved.
+    pub fn advance_if_asleep(&self, d: Duration) -> bool {
+        let mut state = self.lock();
+        if !state.someone_asleep() {
+            return false;
+        }
+        state.now += d;
+        drop(state);
+        self.moved.notify_all();
+        true
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, ManualState> {
+        // Two durations cannot be left half-written by a panic.
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 }
 
 impl Clock for ManualClock {
     fn now(&self) -> Duration {
-        *self.lock()
+        self.lock().now
     }
 
     fn sleep_until(&self, at: Duration) {
-        let mut now = self.lock();
-        while *now < at {
-            now = self.moved.wait(now).unwrap_or_else(|p| p.into_inner());
+        let mut state = self.lock();
+        state.sleeping.push(at);
+        while state.now < at {
+            state = self.moved.wait(state).unwrap_or_else(|p| p.into_inner());
+        }
+        if let Some(i) = state.sleeping.iter().position(|&s| s == at) {
+            state.sleeping.swap_remove(i);
         }
     }
 

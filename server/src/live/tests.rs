@@ -121,22 +121,33 @@ fn parse(m: &Telemetry) -> Value {
 
 /// The next message, stepping the clock one frame period when none is
 /// queued (every period of a running toy produces a frame; the runner's
-/// first status may come before the test subscribes).
+/// first status may come before the test subscribes). Time moves only
+/// while the runner sleeps, so it never sees two periods at once: an empty
+/// queue while it is awake means it is still publishing the present.
 async fn next_msg(
     rx: &mut broadcast::Receiver<Arc<Telemetry>>,
     clock: &ManualClock,
 ) -> Arc<Telemetry> {
-    match rx.try_recv() {
-        Ok(m) => m,
-        Err(TryRecvError::Empty) => {
-            clock.advance(TICK);
-            let patience = Duration::from_secs(30);
-            tokio::time::timeout(patience, rx.recv())
+    let patience = Duration::from_secs(30);
+    let deadline = tokio::time::Instant::now() + patience;
+    loop {
+        match rx.try_recv() {
+            Ok(m) => return m,
+            Err(TryRecvError::Empty) => {}
+            Err(e) => panic!("{e:?}"),
+        }
+        if clock.advance_if_asleep(TICK) {
+            return tokio::time::timeout(patience, rx.recv())
                 .await
                 .expect("a frame period produces a message")
-                .expect("stream open")
+                .expect("stream open");
         }
-        Err(e) => panic!("{e:?}"),
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "the runner neither published nor went to sleep"
+        );
+        // Real time, only to let the runner's thread get on.
+        tokio::time::sleep(Duration::from_millis(1)).await;
     }
 }
 
@@ -170,6 +181,27 @@ async fn next_of_type(
     }
 }
 
+/// The clock moves only for a thread that waits for a later time.
+#[test]
+fn a_manual_clock_moves_only_while_someone_sleeps() {
+    let clock = Arc::new(ManualClock::default());
+    assert!(!clock.advance_if_asleep(TICK), "nobody asleep");
+    let sleeper = {
+        let clock = clock.clone();
+        std::thread::spawn(move || clock.sleep_until(TICK))
+    };
+    while !clock.advance_if_asleep(TICK) {
+        std::thread::yield_now();
+    }
+    sleeper.join().unwrap();
+    assert_eq!(clock.now(), TICK);
+    assert!(
+        !clock.advance_if_asleep(TICK),
+        "the sleeper has woken and left"
+    );
+    assert_eq!(clock.now(), TICK);
+}
+
 fn kp(kp: f64) -> ControllerConfig {
     ControllerConfig::PiAgc {
         kp,
@@ -180,8 +212,10 @@ fn kp(kp: f64) -> ControllerConfig {
     }
 }
 
-/// Issue #16's flaky test, now on a stepped clock: it no longer races the
-/// runner (it used to fail 7/20 with the cores busy).
+/// Issue #16's flaky test, now on a stepped clock that moves only while the
+/// runner sleeps (it used to fail 7/20 with the cores busy on the wall
+/// clock, and still now and then on a clock moved while the runner was
+/// publishing: a frame of two periods).
 #[tokio::test]
 async fn frames_are_decimated_and_tagged_and_changes_apply() {
     let (reg, clock) = registry(2, 256);
