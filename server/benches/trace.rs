@@ -2,20 +2,28 @@
 //! simulate --trace` against the earlier ones (`to_string` + `join` per
 //! row, `serde_json::to_writer`) on the 11 000 samples of TC1, into memory.
 //! Throughput is samples per second; the ratio old/new is the speed-up.
+//! Group `tc1_run`: the whole TC1 run without a trace, with its trace
+//! written after the run (as before issue #14's pipelining) and written
+//! while the run goes on on a second thread (`simulate --trace` now), into
+//! memory: what the overlap saves when a second core is free.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use server::trace_out::{write_csv, write_json};
+use server::trace_out::{Format, run_writing, write, write_csv, write_json};
 use sim_core::{NoCatalog, RunOptions, Sample, Scenario, presets, run};
 use std::io::Write;
 
-fn tc1_trace() -> Vec<Sample> {
+fn tc1() -> Scenario {
     let doc = presets::scenario_document("axis2_tc1").expect("preset");
-    let s = Scenario::from_value(doc, &NoCatalog).expect("valid");
-    let opts = RunOptions {
-        trace_every: 1,
-        max_samples: usize::MAX,
-    };
-    run(&s, &opts).expect("run").trace
+    Scenario::from_value(doc, &NoCatalog).expect("valid")
+}
+
+const WHOLE_TRACE: RunOptions = RunOptions {
+    trace_every: 1,
+    max_samples: usize::MAX,
+};
+
+fn tc1_trace() -> Vec<Sample> {
+    run(&tc1(), &WHOLE_TRACE).expect("run").trace
 }
 
 /// The CSV writer before issue #14.
@@ -56,5 +64,37 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+fn bench_run(c: &mut Criterion) {
+    let s = tc1();
+    let mut g = c.benchmark_group("tc1_run");
+    g.sample_size(20);
+    let mut buf = Vec::with_capacity(4 << 20);
+    g.bench_function("no_trace", |b| {
+        let none = RunOptions {
+            trace_every: 1,
+            max_samples: 0,
+        };
+        b.iter(|| run(&s, &none).expect("run").metrics.rms_error_m)
+    });
+    for (name, format) in [("csv", Format::Csv), ("json", Format::Json)] {
+        g.bench_function(format!("{name}_after"), |b| {
+            b.iter(|| {
+                buf.clear();
+                let r = run(&s, &WHOLE_TRACE).expect("run");
+                write(&mut buf, format, &r.trace).expect("write");
+                buf.len()
+            })
+        });
+        g.bench_function(format!("{name}_while"), |b| {
+            b.iter(|| {
+                buf.clear();
+                let (_, w) = run_writing(&s, format, &mut buf, |_| Ok(())).expect("run");
+                w.len()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_run);
 criterion_main!(benches);

@@ -6,10 +6,14 @@
 //! `serde_json::to_writer` code (tests), but without an allocation per
 //! value: rows are formatted into one buffer that is handed to the writer
 //! in large chunks (issue #14: the CSV cost four times the simulation).
+//! `simulate --trace` writes them while the run goes on, on a second
+//! thread ([`run_writing`]).
 
 use std::io::{self, Write};
+use std::ops::ControlFlow;
+use std::sync::mpsc;
 
-use sim_core::Sample;
+use sim_core::{RunOptions, RunResult, Sample, Scenario, SimError};
 
 /// Chunk size handed to the writer, bytes.
 const CHUNK: usize = 1 << 16;
@@ -89,46 +93,205 @@ impl Out {
     }
 }
 
-/// Write `trace` as CSV: a header of [`Sample::COLUMNS`], one row per sample.
-pub fn write_csv(w: &mut impl Write, trace: &[Sample]) -> io::Result<()> {
-    let mut out = Out::new();
-    out.put(Sample::COLUMNS.join(",").as_bytes());
-    out.byte(b'\n');
-    for s in trace {
-        for (i, v) in s.values().into_iter().enumerate() {
-            if i > 0 {
+/// The two trace file formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Csv,
+    Json,
+}
+
+/// A trace written piece by piece as the samples come (issue #14:
+/// `simulate --trace` writes while the run goes on): [`TraceWriter::new`],
+/// [`TraceWriter::rows`] per piece, [`TraceWriter::finish`]. The bytes do
+/// not depend on where the pieces are cut: they are those of
+/// [`write_csv`]/[`write_json`] of all the rows at once (those are this
+/// writer with one piece), handed to `w` in the same 64 KiB chunks.
+pub struct TraceWriter {
+    format: Format,
+    out: Out,
+    /// JSON: `{"t_s":`, `,"x_ref_m":`, …
+    keys: Vec<String>,
+    /// JSON: a row was written (the next one starts with `,`).
+    any_row: bool,
+}
+
+impl TraceWriter {
+    /// The CSV header or the JSON array's `[`, buffered.
+    pub fn new(format: Format) -> Self {
+        let mut out = Out::new();
+        let keys = match format {
+            Format::Csv => {
+                out.put(Sample::COLUMNS.join(",").as_bytes());
+                out.byte(b'\n');
+                Vec::new()
+            }
+            Format::Json => {
+                out.byte(b'[');
+                json_keys()
+            }
+        };
+        Self {
+            format,
+            out,
+            keys,
+            any_row: false,
+        }
+    }
+
+    /// The next rows.
+    pub fn rows(&mut self, w: &mut impl Write, trace: &[Sample]) -> io::Result<()> {
+        match self.format {
+            Format::Csv => self.csv_rows(w, trace),
+            Format::Json => self.json_rows(w, trace),
+        }
+    }
+
+    /// The JSON array's `]`, and whatever is still buffered.
+    pub fn finish(mut self, w: &mut impl Write) -> io::Result<()> {
+        if self.format == Format::Json {
+            self.out.byte(b']');
+        }
+        self.out.flush(w)
+    }
+
+    fn csv_rows(&mut self, w: &mut impl Write, trace: &[Sample]) -> io::Result<()> {
+        let out = &mut self.out;
+        for s in trace {
+            for (i, v) in s.values().into_iter().enumerate() {
+                if i > 0 {
+                    out.byte(b',');
+                }
+                put_display_f64(out, v);
+            }
+            out.byte(b'\n');
+            out.flush_full(w)?;
+        }
+        Ok(())
+    }
+
+    fn json_rows(&mut self, w: &mut impl Write, trace: &[Sample]) -> io::Result<()> {
+        let out = &mut self.out;
+        for s in trace {
+            if self.any_row {
                 out.byte(b',');
             }
-            put_display_f64(&mut out, v);
+            self.any_row = true;
+            for (key, v) in self.keys.iter().zip(s.values()) {
+                out.put(key.as_bytes());
+                if v.is_finite() {
+                    out.put(zmij::Buffer::new().format_finite(v).as_bytes());
+                } else {
+                    out.put(b"null");
+                }
+            }
+            out.byte(b'}');
+            out.flush_full(w)?;
         }
-        out.byte(b'\n');
-        out.flush_full(w)?;
+        Ok(())
     }
-    out.flush(w)
+}
+
+/// Write `trace` as CSV: a header of [`Sample::COLUMNS`], one row per sample.
+pub fn write_csv(w: &mut impl Write, trace: &[Sample]) -> io::Result<()> {
+    write(w, Format::Csv, trace)
 }
 
 /// Write `trace` as a JSON array of objects keyed by [`Sample::COLUMNS`].
 pub fn write_json(w: &mut impl Write, trace: &[Sample]) -> io::Result<()> {
-    let keys = json_keys();
-    let mut out = Out::new();
-    out.byte(b'[');
-    for (row, s) in trace.iter().enumerate() {
-        if row > 0 {
-            out.byte(b',');
-        }
-        for (key, v) in keys.iter().zip(s.values()) {
-            out.put(key.as_bytes());
-            if v.is_finite() {
-                out.put(zmij::Buffer::new().format_finite(v).as_bytes());
-            } else {
-                out.put(b"null");
+    write(w, Format::Json, trace)
+}
+
+/// Write the whole `trace` in `format`.
+pub fn write(w: &mut impl Write, format: Format, trace: &[Sample]) -> io::Result<()> {
+    let mut t = TraceWriter::new(format);
+    t.rows(w, trace)?;
+    t.finish(w)
+}
+
+/// Samples per piece handed to the writer thread of [`run_writing`]:
+/// ~100 KiB, about 2.5 write chunks of TC1's JSON rows.
+const PIECE: usize = 1024;
+/// Pieces on their way to the writer at most: bounds a long run's memory
+/// (the run waits for a slower disk) instead of keeping the whole trace.
+const PIECES_IN_FLIGHT: usize = 4;
+
+/// How [`run_writing`] failed.
+#[derive(Debug)]
+pub enum RunWriteError {
+    /// The run failed (the trace up to its failure was written).
+    Run(SimError),
+    /// Writing the trace failed; the run stopped.
+    Write(io::Error),
+}
+
+/// Run `scenario` with its whole trace written to `w` in `format` while
+/// the run goes on (issue #14: `simulate --trace`): the simulation hands
+/// pieces of samples over a bounded channel to a second thread that calls
+/// `start(&mut w)` (e.g. emptying the file), then formats and writes them,
+/// so formatting and the kernel's writes overlap the simulation instead of
+/// following it. Same bytes as [`write`] of the run's trace. A write error
+/// ends the writer thread, which drops its end of the channel: the run's
+/// next hand-over fails and the run stops (no deadlock). A run that fails
+/// leaves the rows up to its failure written, the format closed.
+pub fn run_writing<W: Write + Send>(
+    scenario: &Scenario,
+    format: Format,
+    mut w: W,
+    start: impl FnOnce(&mut W) -> io::Result<()> + Send,
+) -> Result<(RunResult, W), RunWriteError> {
+    let options = RunOptions {
+        trace_every: 1,
+        max_samples: usize::MAX,
+    };
+    let (to_writer, pieces) = mpsc::sync_channel::<Vec<Sample>>(PIECES_IN_FLIGHT);
+    // Written pieces come back empty, so the run reuses a few buffers.
+    let (spent, reuse) = mpsc::channel::<Vec<Sample>>();
+    std::thread::scope(|scope| {
+        let writer = std::thread::Builder::new()
+            .name("trace writer".into())
+            .spawn_scoped(scope, move || {
+                start(&mut w)?;
+                let mut t = TraceWriter::new(format);
+                for mut piece in pieces {
+                    t.rows(&mut w, &piece)?;
+                    piece.clear();
+                    // The run may have finished and stopped taking buffers back.
+                    let _ = spent.send(piece);
+                }
+                t.finish(&mut w)?;
+                w.flush()?;
+                Ok(w)
+            })
+            .map_err(RunWriteError::Write)?;
+        let mut piece = Vec::with_capacity(PIECE);
+        let run = sim_core::sim::run_with_sink(scenario, &options, &mut |s| {
+            piece.push(*s);
+            if piece.len() < PIECE {
+                return ControlFlow::Continue(());
             }
+            let next = reuse
+                .try_recv()
+                .unwrap_or_else(|_| Vec::with_capacity(PIECE));
+            match to_writer.send(std::mem::replace(&mut piece, next)) {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(_) => ControlFlow::Break(()),
+            }
+        });
+        if !piece.is_empty() {
+            // A writer that already failed reports its error below.
+            let _ = to_writer.send(piece);
         }
-        out.byte(b'}');
-        out.flush_full(w)?;
-    }
-    out.byte(b']');
-    out.flush(w)
+        drop(to_writer);
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| Err(io::Error::other("the trace writer stopped")));
+        match (run, written) {
+            // The run stopped because the writer had: report why it had.
+            (Ok(_) | Err(SimError::Cancelled { .. }), Err(e)) => Err(RunWriteError::Write(e)),
+            (Err(e), _) => Err(RunWriteError::Run(e)),
+            (Ok(r), Ok(w)) => Ok((r, w)),
+        }
+    })
 }
 
 /// `{"t_s":`, `,"x_ref_m":`, … (the column names need no JSON escaping).

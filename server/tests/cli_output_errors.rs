@@ -3,7 +3,9 @@
 //! ignores SIGPIPE, so the write fails with EPIPE), a full disk
 //! (`>/dev/full`), closed stdout/stderr, and trace paths that cannot be
 //! written are run-time failures with exit status 1 and one line on
-//! stderr, never a panic (exit 101).
+//! stderr, never a panic (exit 101). The trace is written while the run
+//! goes on (issue #14), by a second thread: a trace write that fails stops
+//! the run, which neither hangs nor prints its metrics.
 
 use std::fs::OpenOptions;
 use std::process::{Output, Stdio};
@@ -95,4 +97,68 @@ fn unwritable_trace_paths_exit_1_naming_the_path() {
         assert_failed_cleanly(&out, &path.display().to_string());
         assert!(out.stdout.is_empty(), "no metrics after a failed trace");
     }
+}
+
+/// `hydrotune simulate S --trace PATH` run to its end, failed if it takes
+/// over a minute (a run that waits forever for a dead trace writer).
+fn simulate_with_trace(path: &std::path::Path) -> Output {
+    let mut child = bin()
+        .arg("simulate")
+        .arg(example("axis2_tc1_pi.json"))
+        .arg("--trace")
+        .arg(path)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let start = std::time::Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("simulate --trace {} hangs", path.display());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("wait")
+}
+
+/// A trace on a full disk (a `.csv` name for /dev/full): the first write
+/// fails, the run stops, exit 1 naming the path.
+#[test]
+fn a_trace_on_a_full_disk_exits_1() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for name in ["full.csv", "full.json"] {
+        let path = dir.path().join(name);
+        std::os::unix::fs::symlink("/dev/full", &path).expect("symlink");
+        let out = simulate_with_trace(&path);
+        assert_failed_cleanly(&out, "No space left on device");
+        assert_failed_cleanly(&out, &path.display().to_string());
+        assert!(out.stdout.is_empty(), "no metrics after a failed trace");
+    }
+}
+
+/// A trace into a pipe whose reader goes away after a few bytes (EPIPE).
+#[test]
+fn a_trace_whose_reader_has_gone_exits_1() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("fifo.csv");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&path)
+        .status()
+        .expect("mkfifo");
+    assert!(made.success());
+    let reader_path = path.clone();
+    // Opening a FIFO blocks until both ends are open.
+    let reader = std::thread::spawn(move || {
+        use std::io::Read;
+        let mut f = std::fs::File::open(&reader_path).expect("open fifo");
+        let mut head = [0u8; 10];
+        f.read_exact(&mut head).expect("read");
+        head
+    });
+    let out = simulate_with_trace(&path);
+    assert_eq!(&reader.join().expect("reader"), b"t_s,x_ref_");
+    assert_failed_cleanly(&out, "Broken pipe");
+    assert_failed_cleanly(&out, &path.display().to_string());
+    assert!(out.stdout.is_empty(), "no metrics after a failed trace");
 }

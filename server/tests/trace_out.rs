@@ -2,12 +2,15 @@
 //! (`to_string` + `join` per CSV row, `serde_json::to_writer` for JSON):
 //! on a fixture (a whole TC1 M-STA run plus rows of edge values), on every
 //! preset's trace, and on random traces built to hit each path of the
-//! writers' branches (repeated values, short decimals, k·h, edge values).
+//! writers' branches (repeated values, short decimals, k·h, edge values);
+//! the same bytes when the trace comes in pieces ([`TraceWriter`], as
+//! `simulate --trace` writes it while the run goes on), cut anywhere, and
+//! in the file the CLI writes.
 
 use std::io::Write;
 
 use rand::{Rng, RngExt, SeedableRng};
-use server::trace_out::{write_csv, write_json};
+use server::trace_out::{Format, TraceWriter, write_csv, write_json};
 use sim_core::{NoCatalog, RunOptions, Sample, Scenario, presets, run};
 
 /// The CSV writer before issue #14.
@@ -76,24 +79,144 @@ fn json_is_byte_identical_to_serde_json() {
     let mut empty = Vec::new();
     write_json(&mut empty, &[]).expect("write");
     assert_eq!(empty, b"[]");
+    assert_eq!(in_pieces(Format::Json, &[], &[0]).bytes, b"[]");
+    let header = format!("{}\n", Sample::COLUMNS.join(","));
+    assert_eq!(in_pieces(Format::Csv, &[], &[0]).bytes, header.as_bytes());
 }
 
-fn assert_both_identical(trace: &[Sample], what: &str) {
+/// Both writers give the old bytes, whole and in pieces (`cuts`: which of
+/// [`assert_pieces_identical`]'s cuts, all if `None`).
+fn assert_both_identical(trace: &[Sample], what: &str, cuts: Option<usize>) {
     let mut new = Vec::new();
     write_csv(&mut new, trace).expect("write");
-    assert!(new == old_csv(trace), "CSV differs: {what}");
+    let old = old_csv(trace);
+    assert!(new == old, "CSV differs: {what}");
+    assert_pieces_identical(Format::Csv, trace, &old, what, cuts);
     let mut new = Vec::new();
     write_json(&mut new, trace).expect("write");
+    let old = serde_json::to_vec(trace).expect("serde_json");
+    assert!(new == old, "JSON differs: {what}");
+    assert_pieces_identical(Format::Json, trace, &old, what, cuts);
+}
+
+/// A writer that records the size of each write.
+#[derive(Default)]
+struct Recorder {
+    bytes: Vec<u8>,
+    writes: Vec<usize>,
+}
+
+impl Write for Recorder {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.bytes.extend_from_slice(buf);
+        self.writes.push(buf.len());
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// `trace` handed to a [`TraceWriter`] in pieces of `sizes` (cycled; 0 =
+/// an empty piece), the bytes and the writes it made.
+fn in_pieces(format: Format, trace: &[Sample], sizes: &[usize]) -> Recorder {
+    let mut w = Recorder::default();
+    let mut t = TraceWriter::new(format);
+    let mut rest = trace;
+    for &n in sizes.iter().cycle() {
+        let (piece, more) = rest.split_at(n.min(rest.len()));
+        t.rows(&mut w, piece).expect("write");
+        rest = more;
+        if rest.is_empty() {
+            break;
+        }
+    }
+    t.finish(&mut w).expect("write");
+    w
+}
+
+/// The pieces' bytes are `old` for cuts after every row, every second
+/// row, odd and random sizes, empty pieces and the whole trace at once;
+/// and the writes are the same as with one piece.
+fn assert_pieces_identical(
+    format: Format,
+    trace: &[Sample],
+    old: &[u8],
+    what: &str,
+    only: Option<usize>,
+) {
+    let whole = in_pieces(format, trace, &[trace.len()]);
     assert!(
-        new == serde_json::to_vec(trace).expect("serde_json"),
-        "JSON differs: {what}"
+        whole.bytes == old,
+        "{format:?} in one piece differs: {what}"
     );
+    let mut rng = rand::rngs::StdRng::seed_from_u64(trace.len() as u64);
+    let random: Vec<usize> = (0..50).map(|_| rng.random_range(0..3000)).collect();
+    let cuts: [&[usize]; 7] = [
+        &[1],
+        &[2],
+        &[3],
+        &[1023, 1, 1025],
+        &[0, 5, 0, 0, 17],
+        &[4096],
+        &random,
+    ];
+    for (i, sizes) in cuts.into_iter().enumerate() {
+        if only.is_some_and(|only| only % cuts.len() != i) {
+            continue;
+        }
+        let w = in_pieces(format, trace, sizes);
+        let cut = &sizes[..sizes.len().min(5)];
+        assert!(
+            w.bytes == old,
+            "{format:?} in pieces of {cut:?} differs: {what}"
+        );
+        assert_eq!(w.writes, whole.writes, "{format:?} pieces {cut:?}: {what}");
+    }
 }
 
 #[test]
 fn every_preset_trace_is_byte_identical() {
     for name in presets::names() {
-        assert_both_identical(&preset_trace(name), name);
+        assert_both_identical(&preset_trace(name), name, None);
+    }
+}
+
+/// `hydrotune simulate --trace` (the trace written while the run goes on,
+/// on a second thread) writes the old writers' bytes for every preset, and
+/// replaces a longer file that was there before.
+#[test]
+fn the_cli_writes_the_old_bytes_for_every_preset() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for name in presets::names() {
+        let doc = presets::scenario_document(name).expect("preset");
+        let scenario = dir.path().join(format!("{name}-scenario.json"));
+        std::fs::write(&scenario, doc.to_string()).expect("scenario");
+        let trace = preset_trace(name);
+        let old: [(&str, Vec<u8>); 2] = [
+            ("csv", old_csv(&trace)),
+            ("json", serde_json::to_vec(&trace).expect("serde_json")),
+        ];
+        for (ext, old) in old {
+            let path = dir.path().join(format!("{name}.{ext}"));
+            std::fs::write(&path, vec![b'x'; old.len() + 100_000]).expect("old file");
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_hydrotune"))
+                .arg("simulate")
+                .arg(&scenario)
+                .arg("--trace")
+                .arg(&path)
+                .output()
+                .expect("run");
+            assert!(out.status.success(), "{name}: {out:?}");
+            assert!(!out.stdout.is_empty(), "{name}: metrics");
+            let new = std::fs::read(&path).expect("trace");
+            assert!(
+                new == old,
+                "{name}.{ext} differs ({} vs {} bytes)",
+                new.len(),
+                old.len()
+            );
+        }
     }
 }
 
@@ -182,7 +305,8 @@ fn random_traces_are_byte_identical() {
             prev = values;
             trace.push(sample_of(values));
         }
-        assert_both_identical(&trace, &format!("random trace {round}"));
+        // One of the cuts per trace, each cut on a few traces.
+        assert_both_identical(&trace, &format!("random trace {round}"), Some(round));
     }
 }
 

@@ -2,6 +2,8 @@
 //! period (ZOH on u_v), like a physics world; and [`run`] for a whole
 //! scenario with metrics per run and per cycle and a bounded trace.
 
+use std::ops::ControlFlow;
+
 use serde::Serialize;
 
 use crate::control::{Controller, ControllerConfig, DriveModel, Measurement};
@@ -300,11 +302,67 @@ pub fn run_with_cancel(
     run_simulation(sim, scenario, options, cancelled)
 }
 
+/// [`run`] that hands each trace sample to `sink` as soon as it is
+/// computed instead of keeping it: every `trace_every`-th sample, at most
+/// `max_samples` of them (the returned trace is empty; `trace_truncated`
+/// tells whether `max_samples` cut it short). A sink that answers
+/// [`ControlFlow::Break`] stops the run with [`SimError::Cancelled`] — a
+/// caller writing the trace as the run goes (issue #14: `simulate --trace`)
+/// stops at its first write error. The sink does whatever I/O it likes;
+/// the simulation itself stays free of it.
+pub fn run_with_sink(
+    scenario: &Scenario,
+    options: &RunOptions,
+    sink: &mut dyn FnMut(&Sample) -> ControlFlow<()>,
+) -> Result<RunResult, SimError> {
+    let sim = Simulation::new(scenario)?;
+    let mut handed = 0;
+    let mut truncated = false;
+    let mut result =
+        run_simulation_with_sink(sim, scenario, options.trace_every, &|| false, &mut |s| {
+            if handed < options.max_samples {
+                handed += 1;
+                sink(s)
+            } else {
+                truncated = options.max_samples > 0;
+                ControlFlow::Continue(())
+            }
+        })?;
+    result.trace_truncated = truncated;
+    Ok(result)
+}
+
+/// The run keeping its trace in the result (at most `max_samples`).
 fn run_simulation(
-    mut sim: Simulation,
+    sim: Simulation,
     scenario: &Scenario,
     options: &RunOptions,
     cancelled: &dyn Fn() -> bool,
+) -> Result<RunResult, SimError> {
+    let mut trace = Vec::new();
+    let mut truncated = false;
+    let mut result =
+        run_simulation_with_sink(sim, scenario, options.trace_every, cancelled, &mut |s| {
+            if trace.len() < options.max_samples {
+                trace.push(*s);
+            } else {
+                truncated = options.max_samples > 0;
+            }
+            ControlFlow::Continue(())
+        })?;
+    result.trace = trace;
+    result.trace_truncated = truncated;
+    Ok(result)
+}
+
+/// The run: metrics per run and per cycle; every `trace_every`-th sample
+/// goes to `sink` (the result's trace is left empty).
+fn run_simulation_with_sink(
+    mut sim: Simulation,
+    scenario: &Scenario,
+    trace_every: usize,
+    cancelled: &dyn Fn() -> bool,
+    sink: &mut dyn FnMut(&Sample) -> ControlFlow<()>,
 ) -> Result<RunResult, SimError> {
     let period = scenario.sim.control_period_s;
     let program = &scenario.reference;
@@ -314,9 +372,7 @@ fn run_simulation(
     // Relief energy at the start of the current cycle, J.
     let mut cycle_energy0 = 0.0;
     let mut cycles = Vec::new();
-    let mut trace = Vec::new();
-    let mut truncated = false;
-    let every = options.trace_every.max(1);
+    let every = trace_every.max(1);
     for i in 0..scenario.sim.steps() {
         if i % CANCEL_CHECK_EVERY == 0 && cancelled() {
             return Err(SimError::Cancelled { t_s: sim.time_s() });
@@ -343,12 +399,8 @@ fn run_simulation(
                 acc.set_relief_energy_j(energy - cycle_energy0);
             }
         }
-        if i % every == 0 {
-            if trace.len() < options.max_samples {
-                trace.push(s);
-            } else {
-                truncated = options.max_samples > 0;
-            }
+        if i % every == 0 && sink(&s).is_break() {
+            return Err(SimError::Cancelled { t_s: s.t_s });
         }
     }
     if let Some((_, acc)) = cycle.take() {
@@ -357,7 +409,84 @@ fn run_simulation(
     Ok(RunResult {
         metrics: overall.finish(),
         cycles,
-        trace,
-        trace_truncated: truncated,
+        trace: Vec::new(),
+        trace_truncated: false,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{NoCatalog, presets};
+
+    fn tc1() -> Scenario {
+        let doc = presets::scenario_document("axis2_tc1").expect("preset");
+        Scenario::from_value(doc, &NoCatalog).expect("valid")
+    }
+
+    /// What the sink is handed, and the run's figures.
+    fn sunk(s: &Scenario, options: &RunOptions) -> (Vec<Sample>, RunResult) {
+        let mut got = Vec::new();
+        let r = run_with_sink(s, options, &mut |x| {
+            got.push(*x);
+            ControlFlow::Continue(())
+        })
+        .expect("run");
+        (got, r)
+    }
+
+    /// The sink sees the trace [`run`] keeps, bounded the same way, and the
+    /// metrics are the same.
+    #[test]
+    fn the_sink_gets_the_trace_run_keeps() {
+        let s = tc1();
+        for (every, max) in [(1, usize::MAX), (7, usize::MAX), (3, 100), (1, 0)] {
+            let options = RunOptions {
+                trace_every: every,
+                max_samples: max,
+            };
+            let kept = run(&s, &options).expect("run");
+            let (got, r) = sunk(&s, &options);
+            assert_eq!(got, kept.trace, "every {every}, max {max}");
+            assert!(r.trace.is_empty());
+            assert_eq!(r.trace_truncated, kept.trace_truncated);
+            assert_eq!(
+                serde_json::to_value(&r.metrics).expect("metrics"),
+                serde_json::to_value(&kept.metrics).expect("metrics")
+            );
+            assert_eq!(r.cycles.len(), kept.cycles.len());
+        }
+        assert!(
+            run(
+                &s,
+                &RunOptions {
+                    trace_every: 1,
+                    max_samples: 100
+                }
+            )
+            .expect("run")
+            .trace_truncated
+        );
+    }
+
+    /// A sink that answers Break stops the run at that sample.
+    #[test]
+    fn a_sink_that_breaks_stops_the_run() {
+        let s = tc1();
+        let mut seen = 0;
+        let r = run_with_sink(&s, &RunOptions::default(), &mut |_| {
+            seen += 1;
+            if seen == 50 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        });
+        let t_49 = 49.0 * s.sim.control_period_s;
+        assert!(
+            matches!(r, Err(SimError::Cancelled { t_s }) if (t_s - t_49).abs() < 1e-12),
+            "{r:?}"
+        );
+        assert_eq!(seen, 50);
+    }
 }

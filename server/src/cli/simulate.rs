@@ -6,6 +6,7 @@
 //! seeded perturbed plant against the data-sheet drive model, the judged
 //! pass's figures and its full trace.
 
+use std::fs::File;
 use std::io::Write;
 use std::path::Path;
 
@@ -14,7 +15,7 @@ use sim_core::tuning::{RobustnessOptions, ScenarioEval, case_at};
 use sim_core::{RunOptions, RunResult, Sample, Scenario, SimError};
 
 use super::CliError;
-use crate::trace_out as server_trace;
+use crate::trace_out::{self as server_trace, Format as TraceFormat, RunWriteError};
 
 /// One line, whatever the inner error printed.
 fn one_line(s: impl std::fmt::Display) -> String {
@@ -50,24 +51,68 @@ pub fn run(scenario: &Path, trace: Option<&Path>, case: &CaseArgs) -> Result<(),
     let scenario = Scenario::from_json(&text, &*super::catalog()?)
         .map_err(|e| CliError::Invalid(one_line(e)))?;
     // Open the trace file before the run: an unwritable path fails at once.
-    let trace_file = trace
-        .map(|p| std::fs::File::create(p).map_err(trace_error(p)))
-        .transpose()?;
+    let mut trace_file = trace.map(open_trace).transpose()?;
     if let Some(index) = case.robustness_case {
+        if let (Some(path), Some(file)) = (trace, &mut trace_file) {
+            empty_trace_file(file).map_err(trace_error(path))?;
+        }
         return run_case(&scenario, index, case, trace, trace_file, format);
     }
-    let options = RunOptions {
-        trace_every: 1,
-        max_samples: if trace.is_some() { usize::MAX } else { 0 },
+    let result = match (trace, format, trace_file) {
+        (Some(path), Some(format), Some(file)) => run_writing_trace(&scenario, file, format, path)?,
+        _ => {
+            let options = RunOptions {
+                trace_every: 1,
+                max_samples: 0,
+            };
+            sim_core::run(&scenario, &options).map_err(sim_error)?
+        }
     };
-    let result = sim_core::run(&scenario, &options).map_err(|e| match e {
+    super::print_stdout(&(metrics_json(&result)? + "\n"))
+}
+
+fn sim_error(e: SimError) -> CliError {
+    match e {
         SimError::Invalid(e) => CliError::Invalid(one_line(e)),
         other => CliError::Failed(one_line(other)),
-    })?;
-    if let (Some(path), Some(format), Some(file)) = (trace, format, trace_file) {
-        write_trace(file, format, &result.trace).map_err(trace_error(path))?;
     }
-    super::print_stdout(&(metrics_json(&result)? + "\n"))
+}
+
+/// The run with its trace written while it goes on, on a second thread
+/// ([`server_trace::run_writing`], issue #14); the file is emptied there
+/// too, so that dropping an old trace's pages overlaps the run as well.
+fn run_writing_trace(
+    scenario: &Scenario,
+    file: File,
+    format: TraceFormat,
+    path: &Path,
+) -> Result<RunResult, CliError> {
+    match server_trace::run_writing(scenario, format, file, empty_trace_file) {
+        Ok((r, _)) => Ok(r),
+        Err(RunWriteError::Run(e)) => Err(sim_error(e)),
+        Err(RunWriteError::Write(e)) => Err(trace_error(path)(e)),
+    }
+}
+
+/// Empty a trace file opened by [`open_trace`]: a regular file is
+/// truncated (like `File::create`); a device or pipe (`/dev/full`, a FIFO)
+/// has nothing to truncate.
+fn empty_trace_file(file: &mut File) -> std::io::Result<()> {
+    if file.metadata()?.is_file() {
+        file.set_len(0)?;
+    }
+    Ok(())
+}
+
+/// Open (create) the trace file for writing before the run, so that an
+/// unwritable path fails at once; [`empty_trace_file`] empties it.
+fn open_trace(path: &Path) -> Result<File, CliError> {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+        .map_err(trace_error(path))
 }
 
 /// The check's case `index`: its figures (and the judged pass's trace).
@@ -76,7 +121,7 @@ fn run_case(
     index: usize,
     a: &CaseArgs,
     trace: Option<&Path>,
-    trace_file: Option<std::fs::File>,
+    trace_file: Option<File>,
     format: Option<TraceFormat>,
 ) -> Result<(), CliError> {
     let o = RobustnessOptions {
@@ -123,12 +168,6 @@ fn trace_error(path: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
     }
 }
 
-#[derive(Clone, Copy)]
-enum TraceFormat {
-    Csv,
-    Json,
-}
-
 fn trace_format(path: &Path) -> Result<TraceFormat, CliError> {
     match path
         .extension()
@@ -155,11 +194,8 @@ fn metrics_json(r: &RunResult) -> Result<String, CliError> {
     serde_json::to_string_pretty(&v).map_err(|e| CliError::Failed(one_line(e)))
 }
 
-fn write_trace(file: std::fs::File, format: TraceFormat, trace: &[Sample]) -> std::io::Result<()> {
+fn write_trace(file: File, format: TraceFormat, trace: &[Sample]) -> std::io::Result<()> {
     let mut w = std::io::BufWriter::new(file);
-    match format {
-        TraceFormat::Json => server_trace::write_json(&mut w, trace)?,
-        TraceFormat::Csv => server_trace::write_csv(&mut w, trace)?,
-    }
+    server_trace::write(&mut w, format, trace)?;
     w.flush()
 }
