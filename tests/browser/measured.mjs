@@ -113,7 +113,12 @@ try {
   const log = (await api("GET", `/sessions/${id}/log?kind=calibration,calibration_reverted`)).body;
   check("accept and revert both logged", log.map((e) => e.kind).join(",") === "calibration,calibration_reverted", log.map((e) => e.kind));
   const axis = (await api("GET", `/sessions/${id}`)).body.scenario.axis;
-  check("revert restored the data-sheet axis", JSON.stringify(axis) === JSON.stringify(doc.axis));
+  // The session echoes its typed document: keys in schema order, so compare
+  // the values, not the key order.
+  const canon = (v) => JSON.stringify(v, (_, x) => (x && typeof x === "object" && !Array.isArray(x)
+    ? Object.fromEntries(Object.entries(x).sort(([a], [b]) => (a < b ? -1 : a > b ? 1 : 0)))
+    : x));
+  check("revert restored the data-sheet axis", canon(axis) === canon(doc.axis), `${canon(axis)} vs ${canon(doc.axis)}`);
 } catch (e) {
   check("walk completed", false, e.stack || e);
   await shot("error").catch(() => {});
