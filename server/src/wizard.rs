@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 use sim_core::control::{Compensator, ControllerConfig, default_error_unit};
+use sim_core::tuning::MstaParams;
 use utoipa::ToSchema;
 
 pub use web::steps::WizardStep;
@@ -105,14 +106,7 @@ pub fn step2_controller(current: Option<&ControllerConfig>) -> ControllerConfig 
         _ => (1.0, default_error_unit(), Compensator::default()),
     };
     // The adaptation is not carried over: step 2 starts from the data sheet.
-    ControllerConfig::Msta {
-        gamma_bar,
-        delta: 100.0,
-        integral_window_m: 0.0,
-        error_unit_m,
-        compensator,
-        adaptation: None,
-    }
+    MstaParams::step2_start(gamma_bar, error_unit_m, compensator).to_config()
 }
 
 /// The controller a step's rule installs on arriving there, whichever way

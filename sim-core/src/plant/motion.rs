@@ -27,15 +27,21 @@ pub fn friction_force(f: &FrictionParams, scale: f64, v: f64) -> f64 {
     f.viscous_ns_m * v + dry
 }
 
-/// [`friction_force`] and [`friction_slope`] at once, sharing the exp and
-/// tanh (the exponential step needs both at every stage); each value has
-/// the same bits as its own function's.
+/// [`friction_force`] (same bits) and ∂F_f/∂v, N·s/m, at once, sharing the
+/// exp and tanh (the exponential step needs both at every stage). The slope
+/// is the friction's part of the velocity Jacobian that the exponential
+/// step integrates exactly,
+/// B_V + s·[(F_C + F_S·e)·c_f2·sech²(c_f2·v) − F_S/c_f1·e·|tanh(c_f2·v)|]
+/// with e = exp(−|v|/c_f1) (the Stribeck term's slope is negative). Any
+/// value is a valid linear part (the remainder takes the rest), so its
+/// terms are dropped where they are below 1e−15 of F_S/c_f1 (e at
+/// |v| > 35·c_f1) or exactly zero (sech² where tanh is ±1).
 #[inline]
 pub fn friction_force_and_slope(f: &FrictionParams, scale: f64, v: f64) -> (f64, f64) {
     let has_stribeck = f.stribeck_n > 0.0 && f.stribeck_velocity_m_s > 0.0;
     let r = v.abs() / f.stribeck_velocity_m_s;
     // exp(−|v|/c_f1): the force keeps it at any |v|, the slope drops it
-    // beyond 35·c_f1 (as friction_slope does).
+    // beyond 35·c_f1.
     let ex = if has_stribeck { (-r).exp() } else { 0.0 };
     let x = f.tanh_gain_s_m * v;
     let th = tanh(x);
@@ -57,38 +63,6 @@ pub fn friction_force_and_slope(f: &FrictionParams, scale: f64, v: f64) -> (f64,
         f.viscous_ns_m * v + dry,
         f.viscous_ns_m + level * f.tanh_gain_s_m * sech2 - stribeck_slope,
     )
-}
-
-/// ∂F_f/∂v, N·s/m: the friction's part of the velocity Jacobian that the
-/// exponential step integrates exactly,
-/// B_V + s·[(F_C + F_S·e)·c_f2·sech²(c_f2·v) − F_S/c_f1·e·|tanh(c_f2·v)|]
-/// with e = exp(−|v|/c_f1) (the Stribeck term's slope is negative). Any
-/// value is a valid linear part (the remainder takes the rest), so the
-/// terms are dropped where they are below 1e−15 of F_S/c_f1 (e at
-/// |v| > 35·c_f1) or exactly zero (sech² where tanh is ±1): a moving
-/// piston costs neither exp nor tanh.
-#[inline]
-pub fn friction_slope(f: &FrictionParams, scale: f64, v: f64) -> f64 {
-    let r = if f.stribeck_velocity_m_s > 0.0 {
-        v.abs() / f.stribeck_velocity_m_s
-    } else {
-        f64::INFINITY
-    };
-    let e = if f.stribeck_n > 0.0 && r < 35.0 {
-        (-r).exp()
-    } else {
-        0.0
-    };
-    let x = f.tanh_gain_s_m * v;
-    let th = tanh(x);
-    let sech2 = if x.abs() >= 22.0 { 0.0 } else { 1.0 - th * th };
-    let level = scale * (f.coulomb_n + f.stribeck_n * e);
-    let stribeck_slope = if e > 0.0 {
-        scale * f.stribeck_n * e / f.stribeck_velocity_m_s * th.abs()
-    } else {
-        0.0
-    };
-    f.viscous_ns_m + level * f.tanh_gain_s_m * sech2 - stribeck_slope
 }
 
 /// tanh with its saturated range answered without the libm call: for
@@ -152,7 +126,7 @@ mod tests {
         for f in &presets {
             for i in -400..=400 {
                 let v = i as f64 * 5e-5 + 1e-7;
-                let slope = friction_slope(f, 1.3, v);
+                let slope = friction_force_and_slope(f, 1.3, v).1;
                 let dv = 1e-9;
                 let num =
                     (friction_force(f, 1.3, v + dv) - friction_force(f, 1.3, v - dv)) / (2.0 * dv);
@@ -163,9 +137,12 @@ mod tests {
             }
         }
         let f = &presets[0];
-        assert_eq!(friction_slope(f, 1.0, 0.0), friction_stiffness(f, 1.0));
-        // The shared evaluation has the bits of the two functions, through
-        // the tanh's saturation and the Stribeck cut-off at 35·c_f1.
+        assert_eq!(
+            friction_force_and_slope(f, 1.0, 0.0).1,
+            friction_stiffness(f, 1.0)
+        );
+        // The shared evaluation's force has the bits of friction_force,
+        // through the tanh's saturation and the Stribeck cut-off at 35·c_f1.
         let no_stribeck = FrictionParams {
             stribeck_n: 174.0,
             stribeck_velocity_m_s: 0.0,
@@ -174,15 +151,10 @@ mod tests {
         for f in presets.iter().chain([&no_stribeck]) {
             for i in -2000..=2000 {
                 let v = i as f64 * 3.3e-5 * (1.0 + (i as f64).abs() * 1e-3);
-                let (force, slope) = friction_force_and_slope(f, 1.3, v);
+                let force = friction_force_and_slope(f, 1.3, v).0;
                 assert_eq!(
                     force.to_bits(),
                     friction_force(f, 1.3, v).to_bits(),
-                    "v = {v}"
-                );
-                assert_eq!(
-                    slope.to_bits(),
-                    friction_slope(f, 1.3, v).to_bits(),
                     "v = {v}"
                 );
             }
