@@ -316,20 +316,7 @@ pub fn run_with_sink(
     sink: &mut dyn FnMut(&Sample) -> ControlFlow<()>,
 ) -> Result<RunResult, SimError> {
     let sim = Simulation::new(scenario)?;
-    let mut handed = 0;
-    let mut truncated = false;
-    let mut result =
-        run_simulation_with_sink(sim, scenario, options.trace_every, &|| false, &mut |s| {
-            if handed < options.max_samples {
-                handed += 1;
-                sink(s)
-            } else {
-                truncated = options.max_samples > 0;
-                ControlFlow::Continue(())
-            }
-        })?;
-    result.trace_truncated = truncated;
-    Ok(result)
+    run_simulation_with_sink(sim, scenario, options, &|| false, sink)
 }
 
 /// The run keeping its trace in the result (at most `max_samples`).
@@ -340,27 +327,20 @@ fn run_simulation(
     cancelled: &dyn Fn() -> bool,
 ) -> Result<RunResult, SimError> {
     let mut trace = Vec::new();
-    let mut truncated = false;
-    let mut result =
-        run_simulation_with_sink(sim, scenario, options.trace_every, cancelled, &mut |s| {
-            if trace.len() < options.max_samples {
-                trace.push(*s);
-            } else {
-                truncated = options.max_samples > 0;
-            }
-            ControlFlow::Continue(())
-        })?;
+    let mut result = run_simulation_with_sink(sim, scenario, options, cancelled, &mut |s| {
+        trace.push(*s);
+        ControlFlow::Continue(())
+    })?;
     result.trace = trace;
-    result.trace_truncated = truncated;
     Ok(result)
 }
 
-/// The run: metrics per run and per cycle; every `trace_every`-th sample
-/// goes to `sink` (the result's trace is left empty).
+/// The run: metrics per run and per cycle; every `trace_every`-th sample,
+/// at most `max_samples`, goes to `sink` (the result's trace is left empty).
 fn run_simulation_with_sink(
     mut sim: Simulation,
     scenario: &Scenario,
-    trace_every: usize,
+    options: &RunOptions,
     cancelled: &dyn Fn() -> bool,
     sink: &mut dyn FnMut(&Sample) -> ControlFlow<()>,
 ) -> Result<RunResult, SimError> {
@@ -372,7 +352,9 @@ fn run_simulation_with_sink(
     // Relief energy at the start of the current cycle, J.
     let mut cycle_energy0 = 0.0;
     let mut cycles = Vec::new();
-    let every = trace_every.max(1);
+    let every = options.trace_every.max(1);
+    let mut handed = 0;
+    let mut truncated = false;
     for i in 0..scenario.sim.steps() {
         if i % CANCEL_CHECK_EVERY == 0 && cancelled() {
             return Err(SimError::Cancelled { t_s: sim.time_s() });
@@ -399,8 +381,15 @@ fn run_simulation_with_sink(
                 acc.set_relief_energy_j(energy - cycle_energy0);
             }
         }
-        if i % every == 0 && sink(&s).is_break() {
-            return Err(SimError::Cancelled { t_s: s.t_s });
+        if i % every == 0 {
+            if handed == options.max_samples {
+                truncated = options.max_samples > 0;
+            } else {
+                handed += 1;
+                if sink(&s).is_break() {
+                    return Err(SimError::Cancelled { t_s: s.t_s });
+                }
+            }
         }
     }
     if let Some((_, acc)) = cycle.take() {
@@ -410,7 +399,7 @@ fn run_simulation_with_sink(
         metrics: overall.finish(),
         cycles,
         trace: Vec::new(),
-        trace_truncated: false,
+        trace_truncated: truncated,
     })
 }
 
